@@ -62,6 +62,117 @@ pub struct Case {
     /// Comparisons `deltafish check` makes against the case's reference.
     #[serde(default)]
     pub check: Vec<CheckCfg>,
+    /// Moving bodies filled with ghost particles: the fish (model.md, "The fish").
+    #[serde(default)]
+    pub bodies: Vec<BodyCfg>,
+}
+
+/// The outline of a body.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Shape {
+    /// NACA0012, chord = `length` (model.md).
+    Naca0012,
+    /// A rectangle `length` long and `thickness` thick (a thin plate).
+    Plate,
+}
+
+/// A rigid degree of freedom of a body's reference frame.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Dof {
+    /// Surge: x of the head (Sun et al. 2018, Approach 2).
+    X,
+    /// Heave: y of the head.
+    Y,
+}
+
+/// The travelling-wave undulation of model.md eqs. 24–26 (Sun, Colagrossi & Zhang 2018).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct UndulationCfg {
+    /// Tail-beat period T (s), default 0.278.
+    #[serde(default = "d_period")]
+    pub period: f64,
+    /// Wavelength λ as a multiple of the body length (–), default 1.04.
+    #[serde(default = "d_wavelength")]
+    pub wavelength: f64,
+    /// Tail half-amplitude h_max as a multiple of the body length (–), default 0.083.
+    #[serde(default = "d_h_max")]
+    pub h_max: f64,
+    /// Ramp time t0 of a2(t) (s), default: one period.
+    #[serde(default)]
+    pub t0: Option<f64>,
+}
+
+fn d_period() -> f64 {
+    0.278
+}
+fn d_wavelength() -> f64 {
+    1.04
+}
+fn d_h_max() -> f64 {
+    0.083
+}
+
+/// One body: an outline filled with ghost particles that keep their material coordinates
+/// (s along the midline from the head, n across), moved by prescribed kinematics and, along the
+/// degrees of freedom in `free`, by the fluid's force (model.md eqs. 20–23).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BodyCfg {
+    /// Name: series columns `body.<name>.*` and the recording's `/bodies/<name>`.
+    pub name: String,
+    /// `naca0012` (default) or `plate`.
+    #[serde(default = "d_shape")]
+    pub shape: Shape,
+    /// Body length L, head to tail (m).
+    pub length: f64,
+    /// Plate thickness (m); only for `shape = "plate"`.
+    #[serde(default)]
+    pub thickness: Option<f64>,
+    /// NACA trailing edge: `open` (default, a4 = −0.1015) or `closed` (a4 = −0.1036).
+    #[serde(default = "d_edge")]
+    pub trailing_edge: crate::body::naca::TrailingEdge,
+    /// Initial position of the head [x, y] (m).
+    pub head: [f64; 2],
+    /// Direction the head points, from the tail (degrees, counter-clockwise from +x), default 0.
+    #[serde(default)]
+    pub heading: f64,
+    /// The undulation; absent = a rigid body.
+    #[serde(default)]
+    pub undulation: Option<UndulationCfg>,
+    /// Degrees of freedom moved by the fluid's force: any of `x`, `y` (default none). Yaw is
+    /// held at `heading`.
+    #[serde(default)]
+    pub free: Vec<Dof>,
+    /// Prescribed velocity [vx, vy] of the degrees of freedom that are not free (m/s), default
+    /// [0, 0] (held); reached smoothly over `ramp` (Approach 1: the towed fish).
+    #[serde(default)]
+    pub velocity: [f64; 2],
+    /// Ramp time of the prescribed velocity (s), default 0.278 (same shape as a2(t)).
+    #[serde(default = "d_period")]
+    pub ramp: f64,
+    /// Mass per metre of span (kg/m); default neutral buoyancy ρ0 A (model.md).
+    #[serde(default)]
+    pub mass: Option<f64>,
+    /// Fluid–body velocity condition: `no_slip` (default; the fish needs it) or `free_slip`.
+    #[serde(default = "d_condition")]
+    pub condition: WallCondition,
+    /// Cut fluid pairs whose segment crosses the body's midline and extrapolate each ghost from
+    /// its own side (model.md, "Bodies thinner than the kernel"), default true.
+    #[serde(default = "d_true")]
+    pub thin_body_cut: bool,
+}
+
+fn d_shape() -> Shape {
+    Shape::Naca0012
+}
+fn d_edge() -> crate::body::naca::TrailingEdge {
+    crate::body::naca::TrailingEdge::Open
+}
+fn d_true() -> bool {
+    true
 }
 
 /// A side of the domain box.
@@ -646,6 +757,7 @@ impl Case {
             }
             sides.push(wall.side);
         }
+        self.validate_bodies(support)?;
         for (p, probe) in self.diagnostics.probes.iter().enumerate() {
             let inside = (0..2).all(|k| probe.at[k] >= d.min[k] - 1e-9 && probe.at[k] <= d.max[k] + 1e-9);
             if !inside {
@@ -653,6 +765,108 @@ impl Case {
             }
         }
         Ok(())
+    }
+}
+
+impl Case {
+    fn validate_bodies(&self, support: f64) -> Result<(), CaseError> {
+        let d = &self.domain;
+        let dx = self.discretisation.dx;
+        let mut names: Vec<&str> = Vec::new();
+        if self.bodies.len() > 32 {
+            return Err(err("bodies", self.bodies.len(), "at most 32 bodies"));
+        }
+        for (b, body) in self.bodies.iter().enumerate() {
+            let f = |k: &str| format!("bodies[{b}].{k}");
+            if body.name.is_empty() || !body.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+                return Err(err(&f("name"), format!("{:?}", body.name), "must be non-empty: letters, digits or `_`"));
+            }
+            if names.contains(&body.name.as_str()) {
+                return Err(err(&f("name"), format!("{:?}", body.name), "two bodies have this name"));
+            }
+            names.push(&body.name);
+            if !(body.length.is_finite() && body.length >= 4.0 * dx) {
+                return Err(err(&f("length"), body.length, &format!("must be at least 4 Δx = {} m", 4.0 * dx)));
+            }
+            match (body.shape, body.thickness) {
+                (Shape::Plate, Some(t)) if t.is_finite() && t >= 0.5 * dx && t <= body.length => {}
+                (Shape::Plate, t) => {
+                    let v = t.map_or("(missing)".to_string(), |t| t.to_string());
+                    return Err(err(&f("thickness"), v, &format!("a plate needs a thickness in [Δx/2, length] = [{}, {}] m", 0.5 * dx, body.length)));
+                }
+                (Shape::Naca0012, Some(t)) => {
+                    return Err(err(&f("thickness"), t, "only a `plate` takes a thickness (NACA0012 is 0.12 L thick)"));
+                }
+                _ => {}
+            }
+            for k in 0..2 {
+                if !body.head[k].is_finite() {
+                    return Err(err(&f(&format!("head[{k}]")), body.head[k], "must be a finite number (m)"));
+                }
+                if !body.velocity[k].is_finite() {
+                    return Err(err(&f(&format!("velocity[{k}]")), body.velocity[k], "must be a finite number (m/s)"));
+                }
+            }
+            if !body.heading.is_finite() {
+                return Err(err(&f("heading"), body.heading, "must be a finite number (degrees)"));
+            }
+            nonneg_f(&f("ramp"), body.ramp, "s")?;
+            if let Some(m) = body.mass {
+                if !(m.is_finite() && m > 0.0) {
+                    return Err(err(&f("mass"), m, "must be a positive number (kg/m)"));
+                }
+            }
+            if let Some(u) = &body.undulation {
+                if !(u.period.is_finite() && u.period > 0.0) {
+                    return Err(err(&f("undulation.period"), u.period, "must be a positive number (s)"));
+                }
+                if !(u.wavelength.is_finite() && u.wavelength > 0.0) {
+                    return Err(err(&f("undulation.wavelength"), u.wavelength, "must be a positive number (multiple of the body length)"));
+                }
+                if !(u.h_max.is_finite() && (0.0..=0.5).contains(&u.h_max)) {
+                    return Err(err(&f("undulation.h_max"), u.h_max, "must lie in [0, 0.5] (multiple of the body length)"));
+                }
+                if let Some(t0) = u.t0 {
+                    if !(t0.is_finite() && t0 > 0.0) {
+                        return Err(err(&f("undulation.t0"), t0, "must be a positive number (s)"));
+                    }
+                }
+            }
+            for (k, dof) in body.free.iter().enumerate() {
+                if body.free[..k].contains(dof) {
+                    return Err(err(&f("free"), format!("{dof:?}").to_lowercase(), "is listed twice"));
+                }
+            }
+            // The body's swept box, with the kernel support around it, must stay off the walls.
+            let (lo, hi) = crate::body::Body::from_cfg(body, self.fluid.rho0, dx, support).bounding_box(0.0);
+            for k in 0..2 {
+                let wall_lo = self.walls.iter().any(|w| w.side == [Side::Left, Side::Bottom][k]);
+                let wall_hi = self.walls.iter().any(|w| w.side == [Side::Right, Side::Top][k]);
+                // A plate may reach into a wall by up to the kernel support (a partition across a
+                // channel, sealed at both ends); any other body keeps the support clear of walls.
+                let margin = if body.shape == Shape::Plate { -support } else { support };
+                if (wall_lo && lo[k] < d.min[k] + margin - 1e-9) || (wall_hi && hi[k] > d.max[k] - margin + 1e-9) {
+                    return Err(err(
+                        &f("head"),
+                        format!("{:?}", body.head),
+                        &format!("the body ({:?}–{:?} m) overlaps a wall or comes within the kernel support {support} m of it", [lo[0], lo[1]], [hi[0], hi[1]]),
+                    ));
+                }
+                let reach = if body.shape == Shape::Plate { support } else { 0.0 };
+                if (!wall_lo && lo[k] < d.min[k] - 1e-9) || (!wall_hi && hi[k] > d.max[k] + 1e-9) || lo[k] < d.min[k] - reach - 1e-9 || hi[k] > d.max[k] + reach + 1e-9 {
+                    return Err(err(&f("head"), format!("{:?}", body.head), &format!("the body ({:?}–{:?} m) must lie inside the domain {:?}–{:?} (m)", [lo[0], lo[1]], [hi[0], hi[1]], d.min, d.max)));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn nonneg_f(field: &str, v: f64, unit: &str) -> Result<(), CaseError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(err(field, v, &format!("must be zero or a positive number ({unit})")))
     }
 }
 
@@ -672,6 +886,20 @@ fn apply_set(table: &mut toml::Table, arg: &str) -> Result<(), LoadError> {
     }
     let mut t = table;
     for p in &parts[..parts.len() - 1] {
+        // `name[k]` steps into the k-th table of an array of tables, e.g. `bodies[0].head`.
+        if let Some((name, idx)) = p.strip_suffix(']').and_then(|q| q.split_once('[')) {
+            let k: usize = idx.parse().map_err(|_| LoadError::Set { arg: arg.into(), msg: format!("`{p}`: the index must be a whole number") })?;
+            let arr = t.get_mut(name).and_then(|v| v.as_array_mut()).ok_or_else(|| LoadError::Set {
+                arg: arg.into(),
+                msg: format!("`{name}` in `{key}` is not an array of tables in this case"),
+            })?;
+            let n = arr.len();
+            t = arr.get_mut(k).and_then(|v| v.as_table_mut()).ok_or_else(|| LoadError::Set {
+                arg: arg.into(),
+                msg: format!("`{p}`: the case has {n} entries in `{name}` (indices 0..{n})"),
+            })?;
+            continue;
+        }
         let entry = t.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
         t = entry.as_table_mut().ok_or_else(|| LoadError::Set {
             arg: arg.into(),

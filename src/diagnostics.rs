@@ -48,7 +48,52 @@ pub fn columns_of(case: &Case) -> Vec<Column> {
     for p in &case.diagnostics.probes {
         c.push(Column { name: p.name.clone(), unit: "Pa" });
     }
+    for b in &case.bodies {
+        c.extend(body_columns(&b.name));
+    }
     c
+}
+
+/// The columns of one body, `body.<name>.<quantity>` (README lists them): the head's position
+/// and velocity, heading and its rate, the fluid's force (total, and x split into pressure and
+/// viscous parts), torque about the centroid, and the power the body spends on the fluid.
+pub fn body_columns(name: &str) -> Vec<Column> {
+    BODY_QUANTITIES.iter().map(|(q, unit)| Column { name: format!("body.{name}.{q}"), unit }).collect()
+}
+
+/// (quantity, unit) of each body column, in order.
+pub const BODY_QUANTITIES: [(&str, &str); 12] = [
+    ("x", "m"),
+    ("y", "m"),
+    ("vx", "m/s"),
+    ("vy", "m/s"),
+    ("theta", "rad"),
+    ("omega", "rad/s"),
+    ("fx", "N/m"),
+    ("fy", "N/m"),
+    ("torque", "N"),
+    ("fx_pressure", "N/m"),
+    ("fx_viscous", "N/m"),
+    ("power", "W/m"),
+];
+
+/// One body's values, in the order of `BODY_QUANTITIES` (forces: the mean over the last step).
+pub fn body_values(b: &crate::body::Body) -> [f64; 12] {
+    let f = &b.step_force;
+    [
+        b.x.x,
+        b.x.y,
+        b.v.x,
+        b.v.y,
+        b.phi - std::f64::consts::PI,
+        0.0,
+        f.f.x,
+        f.f.y,
+        f.torque,
+        f.f_pressure.x,
+        f.f_viscous.x,
+        f.power,
+    ]
 }
 
 /// The Shepard-weighted fluid pressure around a point (Pa): Σ p_j W_j V_j / Σ W_j V_j over the
@@ -136,6 +181,9 @@ pub fn sample_all(s: &Solver, x: &Extras) -> Vec<f64> {
     }
     for (_, at) in &x.probes {
         row.push(probe_pressure(s, *at));
+    }
+    for b in &s.bodies {
+        row.extend(body_values(b));
     }
     row
 }

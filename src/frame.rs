@@ -24,6 +24,16 @@ pub struct FluidFrame {
     pub normals: Vec<([f32; 2], [f32; 2])>,
 }
 
+/// A body in one frame.
+#[derive(Clone, Debug, Default)]
+pub struct BodyFrame {
+    pub name: String,
+    /// The closed, deformed outline (m).
+    pub outline: Vec<[f32; 2]>,
+    /// Ghost particle positions (m).
+    pub particles: Vec<[f32; 2]>,
+}
+
 /// One output frame.
 #[derive(Clone, Debug)]
 pub struct Frame {
@@ -33,6 +43,7 @@ pub struct Frame {
     /// The series row, in the order of `RunInfo::columns`.
     pub row: Vec<f64>,
     pub fluid: FluidFrame,
+    pub bodies: Vec<BodyFrame>,
     /// Messages for `/log` (warnings, diagnostics).
     pub log: Vec<String>,
 }
@@ -89,7 +100,17 @@ pub fn capture(s: &Solver, row: Vec<f64>, log: Vec<String>) -> Frame {
             f.normals.push(([x.x as f32, x.y as f32], [n.x as f32, n.y as f32]));
         }
     }
-    Frame { step: s.step, t: s.t, row, fluid: f, log }
+    let p32 = |x: crate::V2| [x.x as f32, x.y as f32];
+    let bodies = s
+        .bodies
+        .iter()
+        .map(|b| BodyFrame {
+            name: b.name.clone(),
+            outline: b.outline(s.t, 60).into_iter().map(p32).collect(),
+            particles: b.range().map(|i| p32(s.parts.x[i])).collect(),
+        })
+        .collect();
+    Frame { step: s.step, t: s.t, row, fluid: f, bodies, log }
 }
 
 /// A consumer of frames. `finish` is called once, whatever the ending, and must leave what it

@@ -50,7 +50,15 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
     let u0: Vec<V2> = s.parts.u[..nf].to_vec();
     let r0: Vec<f64> = s.parts.rho[..nf].to_vec();
 
+    // Bodies: frame state (X, V) integrated with the same tableau from the forces of each stage
+    // (model.md eqs. 22–23, the paper's parallel staggered coupling); ghosts are placed at each
+    // stage's time with the acceleration of the stage before.
+    let t0 = s.t;
+    let bx0: Vec<V2> = s.bodies.iter().map(|b| b.x).collect();
+    let bv0: Vec<V2> = s.bodies.iter().map(|b| b.v).collect();
     let (a_max, i_amax) = s.rhs();
+    s.body_forces();
+    s.body_accelerations(t0);
     let u_max = max_speed(&u0);
     let p = &s.params;
     let (mut dt, mut limit) = stable_dt(p.cfl, p.h, p.eos.c0, u_max, p.nu, a_max);
@@ -81,9 +89,23 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
     let mut acc_x = x0.clone();
     let mut acc_u = u0.clone();
     let mut acc_r = r0.clone();
+    let mut acc_bx = bx0.clone();
+    let mut acc_bv = bv0.clone();
+    let mut mean_f = vec![crate::body::BodyForce::default(); s.bodies.len()];
     for st in 0..a.len() {
         if st > 0 {
             let c = a[st] * dt;
+            for (k, b) in s.bodies.iter_mut().enumerate() {
+                let (v, acc) = (b.v, b.a);
+                for d in 0..2 {
+                    if b.free[d] {
+                        b.x[d] = bx0[k][d] + c * v[d];
+                        b.v[d] = bv0[k][d] + c * acc[d];
+                    }
+                }
+                b.prescribe(t0 + c);
+            }
+            s.place_bodies(t0 + c);
             let dom = s.domain;
             let parts = &mut s.parts;
             parts.x[..nf].par_iter_mut().zip(x0.par_iter().zip(parts.u[..nf].par_iter())).for_each(
@@ -96,9 +118,16 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
                 |(r, (r0, dr))| *r = r0 + dr * c,
             );
             s.rhs();
+            s.body_forces();
+            s.body_accelerations(t0 + c);
         }
         let w = b[st] * dt;
         if w != 0.0 {
+            for (k, body) in s.bodies.iter().enumerate() {
+                acc_bx[k] += body.v * w;
+                acc_bv[k] += body.a * w;
+                mean_f[k].add_scaled(b[st], &body.force);
+            }
             let parts = &s.parts;
             acc_x.par_iter_mut().zip(parts.u[..nf].par_iter()).for_each(|(x, u)| *x += u * w);
             acc_u.par_iter_mut().zip(s.du.par_iter()).for_each(|(u, du)| *u += du * w);
@@ -113,6 +142,18 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
     s.parts.rho[..nf].copy_from_slice(&acc_r);
     s.t += dt;
     s.step += 1;
+    for (k, b) in s.bodies.iter_mut().enumerate() {
+        for d in 0..2 {
+            if b.free[d] {
+                b.x[d] = acc_bx[k][d];
+                b.v[d] = acc_bv[k][d];
+            }
+        }
+        b.prescribe(s.t);
+        b.step_force = mean_f[k];
+    }
+    let t_new = s.t;
+    s.place_bodies(t_new);
     check_finite(s)?;
     let u_max = max_speed(&s.parts.u[..nf]);
     s.apply_shifting(u_max);

@@ -69,7 +69,23 @@ pub struct Options {
 /// Derived quantities of a case, for `explain` and run.json.
 pub fn derived(case: &Case) -> serde_json::Value {
     let p = setup::params(case);
-    let parts = setup::particles(case);
+    let (parts, bodies) = setup::particles_and_bodies(case);
+    let bodies: Vec<serde_json::Value> = bodies
+        .iter()
+        .map(|b| {
+            let free: Vec<&str> = [b.free[0].then_some("x"), b.free[1].then_some("y")].into_iter().flatten().collect();
+            json!({
+                "name": b.name,
+                "area_m2": b.area,
+                "mass_kg_per_m": b.mass,
+                "ghosts": b.mat.len(),
+                "thin_body_cut_from_x_over_l": b.x_cut / b.length,
+                "free": free,
+                "l_over_dx": b.length / p.dx,
+                "tail_beat_strouhal_amplitude_m": b.undulation.map(|u| 2.0 * u.h_max),
+            })
+        })
+        .collect();
     let g = (p.gravity.norm() > 0.0).then(|| p.gravity.norm()).unwrap_or(0.0);
     let (dt, limit) = crate::timestep::stable_dt(p.cfl, p.h, p.eos.c0, case.fluid.u_ref, p.nu, g);
     json!({
@@ -88,6 +104,7 @@ pub fn derived(case: &Case) -> serde_json::Value {
         "steps_to_t_end": (case.time.t_end / dt).ceil(),
         "output_every_s": case.output_every(),
         "integrator": format!("{:?}", case.time.integrator).to_lowercase(),
+        "bodies": bodies,
     })
 }
 
@@ -123,7 +140,8 @@ fn write_run_json(dir: &Path, case: &Case, summary: Option<&Summary>) -> std::io
 
 /// Build the solver of a case.
 pub fn build(case: &Case) -> Solver {
-    Solver::new(setup::params(case), setup::domain(case), setup::particles(case))
+    let (parts, bodies) = setup::particles_and_bodies(case);
+    Solver::with_bodies(setup::params(case), setup::domain(case), parts, bodies)
 }
 
 /// Run a case to t_end (or `max_steps`), sampling every `output.every`.
@@ -176,6 +194,18 @@ pub fn run_with(case: &Case, opts: &Options, sinks: &mut [Box<dyn Sink>]) -> std
             Some(SeriesWriter::create(&dir.join("series.csv"), &columns)?)
         }
         None => None,
+    };
+    // bodies.csv: every step, t, step, dt and each body's columns (forces: the step's mean).
+    let body_columns = {
+        let mut c = vec![Column { name: "t".into(), unit: "s" }, Column { name: "step".into(), unit: "-" }, Column { name: "dt".into(), unit: "s" }];
+        for b in &case.bodies {
+            c.extend(diagnostics::body_columns(&b.name));
+        }
+        c
+    };
+    let mut body_writer = match &opts.out_dir {
+        Some(dir) if !case.bodies.is_empty() => Some(SeriesWriter::create_buffered(&dir.join("bodies.csv"), &body_columns)?),
+        _ => None,
     };
     let extras = diagnostics::Extras::of(case, diagnostics::kinetic_energy(&solver));
     let every = case.output_every();
@@ -237,13 +267,26 @@ pub fn run_with(case: &Case, opts: &Options, sinks: &mut [Box<dyn Sink>]) -> std
                 break;
             }
         }
+        if let Some(w) = body_writer.as_mut() {
+            let mut row = vec![solver.t, solver.step as f64, solver.dt];
+            for b in &solver.bodies {
+                row.extend(diagnostics::body_values(b));
+            }
+            w.row(&row)?;
+        }
         if solver.t >= t_out - eps {
+            if let Some(w) = body_writer.as_mut() {
+                w.flush()?;
+            }
             sample(&mut solver, &mut rows, sinks)?;
             k_out += 1;
         }
         progress.update(solver.t, solver.step, start.elapsed().as_secs_f64());
     }
     progress.finish();
+    if let Some(w) = body_writer.as_mut() {
+        w.flush()?;
+    }
     let ending_text = match &ending {
         Ending::Completed => "completed".to_string(),
         Ending::Interrupted => format!("interrupted (Ctrl-C) at t = {:e} s, step {}", solver.t, solver.step),

@@ -16,6 +16,7 @@ use crate::terms::momentum::{self, K_VISCOUS};
 use crate::terms::renormalisation as renorm;
 use crate::terms::shifting::{self, Shifting, Sun2017, SurfaceDetector};
 use crate::terms::{vorticity, wall, PairCtx};
+use crate::body::{Body, BodyForce, Cut};
 use crate::{M2, V2};
 use rayon::prelude::*;
 
@@ -77,10 +78,22 @@ pub struct Solver {
     pub(crate) shift: Vec<V2>,
     /// ⟨∇u⟩^L at the shift pass (for the Taylor correction of the shifted velocity).
     pub(crate) grad_u: Vec<M2>,
+    /// Moving bodies; their ghosts are particles `bodies[b].range()`.
+    pub bodies: Vec<Body>,
+    /// Per particle, the bit mask of the bodies whose frame box (grown by the kernel support)
+    /// holds it: only such pairs are tested against the thin-body cut.
+    pub(crate) cut_mask: Vec<u32>,
+    /// Time (s) of the integrator stage the bodies are placed at.
+    pub t_stage: f64,
 }
 
 impl Solver {
     pub fn new(params: Params, domain: Domain, parts: Particles) -> Self {
+        Self::with_bodies(params, domain, parts, Vec::new())
+    }
+
+    /// A solver whose particles include the ghosts of `bodies` (see `setup::particles_and_bodies`).
+    pub fn with_bodies(params: Params, domain: Domain, parts: Particles, bodies: Vec<Body>) -> Self {
         let n = parts.len();
         let nf = parts.n_fluid;
         let mut s = Solver {
@@ -99,7 +112,11 @@ impl Solver {
             du: vec![V2::zeros(); nf],
             shift: vec![V2::zeros(); nf],
             grad_u: vec![M2::zeros(); nf],
+            bodies,
+            cut_mask: Vec::new(),
+            t_stage: 0.0,
         };
+        s.place_bodies(0.0);
         s.rebuild_neighbours(true);
         // Classes (and λ, normals) of the initial state: the pressure term needs them.
         s.surface(None);
@@ -124,6 +141,7 @@ impl Solver {
             let perm: Vec<usize> = keyed.into_iter().map(|(_, i)| i).collect();
             if perm.iter().enumerate().any(|(k, &i)| k != i) {
                 self.parts.permute_fluid(&perm);
+                self.update_cut_mask();
             }
         }
         // Fluid particles see everyone; ghosts need only fluid neighbours.
@@ -146,7 +164,128 @@ impl Solver {
     }
 
     fn ctx(&self) -> PairCtx<'_> {
-        PairCtx { x: &self.parts.x, domain: &self.domain, kernel: &self.params.kernel }
+        let cut = (!self.bodies.is_empty()).then_some(Cut { mask: &self.cut_mask, bodies: &self.bodies, t: self.t_stage });
+        PairCtx { x: &self.parts.x, domain: &self.domain, kernel: &self.params.kernel, cut }
+    }
+
+    /// Move every body's ghosts to time t with the bodies' current frame state (X, V, A):
+    /// positions, velocities and accelerations from the analytic kinematics (model.md, "The
+    /// fish"); then the centroids and the cut masks.
+    pub fn place_bodies(&mut self, t: f64) {
+        self.t_stage = t;
+        if self.bodies.is_empty() {
+            return;
+        }
+        for b in &mut self.bodies {
+            let r = b.range();
+            let placed: Vec<(V2, V2, V2)> = (0..b.mat.len()).into_par_iter().map(|k| b.ghost(k, t)).collect();
+            for (k, (x, u, a)) in placed.into_iter().enumerate() {
+                let i = r.start + k;
+                self.parts.x[i] = x;
+                self.parts.u[i] = u;
+                self.parts.a_ghost[i] = a;
+            }
+            b.centroid = b.centroid_at(t);
+        }
+        self.update_cut_mask();
+    }
+
+    /// Recompute the per-particle body masks (after the bodies moved or the fluid was reordered).
+    fn update_cut_mask(&mut self) {
+        if self.bodies.is_empty() {
+            return;
+        }
+        let support = self.params.kernel.support();
+        let boxes: Vec<(V2, V2)> = self.bodies.iter().map(|b| b.frame_box(support)).collect();
+        let bodies = &self.bodies;
+        let x = &self.parts.x;
+        self.cut_mask.resize(x.len(), 0);
+        self.cut_mask.par_iter_mut().zip(x.par_iter()).for_each(|(m, &xi)| {
+            let mut bits = 0u32;
+            for (b, (body, (lo, hi))) in bodies.iter().zip(&boxes).enumerate() {
+                let q = body.to_body(xi);
+                if q.x >= lo.x && q.x <= hi.x && q.y >= lo.y && q.y <= hi.y {
+                    bits |= 1 << b;
+                }
+            }
+            *m = bits;
+        });
+    }
+
+    /// Force, torque and power of the fluid on each body (model.md eqs. 20–21, the corrected
+    /// sign and K): F = −Σ_{i∈fluid} Σ_{j∈body} [F_ij + K μ π_ij] ∇_iW_ij V_i V_j, with the same
+    /// pair terms as the momentum equation; torque about the deformed body's centroid.
+    /// Call right after `rhs`.
+    pub fn body_forces(&mut self) {
+        if self.bodies.is_empty() {
+            return;
+        }
+        let nf = self.parts.n_fluid;
+        let ctx = self.ctx();
+        let parts = &self.parts;
+        let vol = &self.vol;
+        let k_mu = K_VISCOUS * self.params.eos.rho0 * self.params.nu;
+        let mask = &self.cut_mask;
+        let nl = &self.nl;
+        let mut forces = vec![BodyForce::default(); self.bodies.len()];
+        for (b, body) in self.bodies.iter().enumerate() {
+            let range = body.range();
+            let rc = body.centroid;
+            let per: Vec<BodyForce> = (0..nf)
+                .into_par_iter()
+                .with_min_len(256)
+                .filter(|&i| mask[i] & (1 << b) != 0)
+                .map(|i| {
+                    let (pi, ui) = (parts.p[i], parts.u[i]);
+                    let interior = parts.class[i] == SurfaceClass::Interior;
+                    let mut f = BodyForce::default();
+                    ctx.pairs(i, nl.of(i), |j, d, r, fw| {
+                        if !range.contains(&j) {
+                            return;
+                        }
+                        let gw = d * fw;
+                        let visc = if parts.no_slip[j] { k_mu * momentum::pi_ij(parts.u_visc[j] - ui, d, r * r) } else { 0.0 };
+                        let f_ij = momentum::wall_pressure_term(pi, parts.p[j], interior);
+                        let vv = vol[i] * vol[j];
+                        // Force on the fluid particle i from ghost j; the body feels minus it.
+                        let fp = gw * (f_ij * vv);
+                        let fv = gw * (visc * vv);
+                        f.f_pressure -= fp;
+                        f.f_viscous -= fv;
+                        let rj = parts.x[j] - rc;
+                        f.torque -= rj.x * (fp + fv).y - rj.y * (fp + fv).x;
+                        f.power += (fp + fv).dot(&parts.u[j]);
+                    });
+                    f
+                })
+                .collect();
+            let mut tot = BodyForce::default();
+            for f in per {
+                tot.f_pressure += f.f_pressure;
+                tot.f_viscous += f.f_viscous;
+                tot.torque += f.torque;
+                tot.power += f.power;
+            }
+            tot.f = tot.f_pressure + tot.f_viscous;
+            forces[b] = tot;
+        }
+        for (b, f) in forces.into_iter().enumerate() {
+            self.bodies[b].force = f;
+        }
+    }
+
+    /// Accelerations of the bodies' free degrees of freedom from their last forces (model.md
+    /// eq. 22: M dV/dt = M f + F); held ones follow the prescribed motion at time t.
+    pub fn body_accelerations(&mut self, t: f64) {
+        let g = self.params.gravity;
+        for b in &mut self.bodies {
+            b.prescribe(t);
+            for k in 0..2 {
+                if b.free[k] {
+                    b.a[k] = g[k] + b.force.f[k] / b.mass;
+                }
+            }
+        }
     }
 
     /// EOS for the fluid, ghost extrapolation, volumes.
@@ -159,7 +298,7 @@ impl Solver {
         }
         let n = self.parts.len();
         if n > nf {
-            let ctx = PairCtx { x: &self.parts.x, domain: &self.domain, kernel: &self.params.kernel };
+            let ctx = self.ctx();
             let parts = &self.parts;
             let g = self.params.gravity;
             let nl = &self.nl;
@@ -187,7 +326,7 @@ impl Solver {
     /// B, L and λ of the fluid particles (eqs. 2–3); ghosts keep L = I, λ = 1.
     fn renormalise(&mut self) {
         let nf = self.parts.n_fluid;
-        let ctx = PairCtx { x: &self.parts.x, domain: &self.domain, kernel: &self.params.kernel };
+        let ctx = self.ctx();
         let vol = &self.vol;
         let mut out = vec![(M2::identity(), 1.0); nf];
         self.nl.par_fill(&mut out, |i, nb| renorm::correction(&renorm::moment_matrix(&ctx, vol, i, nb)));
@@ -334,11 +473,11 @@ impl Solver {
                     } else if lam > shifting::LAMBDA_INTERIOR {
                         SurfaceClass::Interior
                     } else {
-                        // Fluid neighbours only: a wall above the waterline is not fluid, so the
-                        // contact line stays on the free surface.
+                        // Fluid and body ghosts: a wall above the waterline is not fluid, so the
+                        // contact line stays on the free surface, but a submerged body is matter.
                         let mut rel = Vec::with_capacity(nb.len());
                         ctx.pairs(i, nb, |j, d, _, _| {
-                            if j < nf {
+                            if j < nf || parts.kind[j] == crate::particles::Kind::Body {
                                 rel.push(d)
                             }
                         });

@@ -7,6 +7,8 @@ use std::path::Path;
 
 pub struct SeriesWriter {
     out: BufWriter<std::fs::File>,
+    /// Flush after every row (series.csv) or only on `flush` (bodies.csv, one row per step).
+    eager: bool,
 }
 
 impl SeriesWriter {
@@ -15,13 +17,27 @@ impl SeriesWriter {
         let header: Vec<String> = columns.iter().map(|c| format!("{} [{}]", c.name, c.unit)).collect();
         writeln!(out, "{}", header.join(","))?;
         out.flush()?;
-        Ok(Self { out })
+        Ok(Self { out, eager: true })
+    }
+
+    /// As `create`, flushed only by `flush` (and on drop).
+    pub fn create_buffered(path: &Path, columns: &[Column]) -> std::io::Result<Self> {
+        let mut w = Self::create(path, columns)?;
+        w.eager = false;
+        Ok(w)
+    }
+
+    pub fn flush(&mut self) -> std::io::Result<()> {
+        self.out.flush()
     }
 
     pub fn row(&mut self, values: &[f64]) -> std::io::Result<()> {
         let cells: Vec<String> = values.iter().map(|v| format!("{v:e}")).collect();
         writeln!(self.out, "{}", cells.join(","))?;
-        self.out.flush()
+        if self.eager {
+            self.out.flush()?;
+        }
+        Ok(())
     }
 }
 

@@ -1,5 +1,6 @@
 //! Builders: turn a case into particles and solver parameters.
 
+use crate::body::Body;
 use crate::case::{Case, Flow, Side, WallCondition};
 use crate::domain::Domain;
 use crate::exact::TaylorGreen;
@@ -62,6 +63,51 @@ pub fn taylor_green(case: &Case) -> Option<TaylorGreen> {
 /// Fluid particles on a lattice at cell centres of each block, perturbed by U(−a, a)·Δx per
 /// coordinate from a seeded generator, with the initial flow's velocity and pressure.
 pub fn particles(case: &Case) -> Particles {
+    particles_and_bodies(case).0
+}
+
+/// The particles of a case and its bodies: fluid (minus what lies inside a body or within Δx/2
+/// of its filled outline), then wall ghosts, then each body's ghosts.
+pub fn particles_and_bodies(case: &Case) -> (Particles, Vec<Body>) {
+    let fluid = fluid_particles(case);
+    let dx = case.discretisation.dx;
+    let mut bodies: Vec<Body> = case.bodies.iter().map(|b| Body::from_cfg(b, case.fluid.rho0, dx, 2.0 * case.discretisation.h_over_dx * dx)).collect();
+    let mut parts = Particles::default();
+    let ghosts: Vec<Vec<V2>> = bodies.iter().map(|b| (0..b.mat.len()).map(|k| b.ghost(k, 0.0).0).collect()).collect();
+    // The filled outline (not the side layers, which reach into the fluid beyond a thin part).
+    let shapes: Vec<Vec<V2>> = bodies.iter().map(|b| b.shape.iter().map(|&m| b.material_point(m, 0.0).0).collect()).collect();
+    for i in 0..fluid.len() {
+        let x = fluid.x[i];
+        let clear = bodies.iter().zip(&shapes).all(|(b, g)| {
+            let q = b.to_body(x);
+            let (lo, hi) = b.frame_box(dx);
+            if q.x < lo.x || q.x > hi.x || q.y < lo.y || q.y > hi.y {
+                return true;
+            }
+            // Inside the outline grown by Δx/2 (the tail's thin edge has no fill points of its own).
+            let inside = (0.0..=b.length).contains(&q.x) && (q.y - b.midline(q.x, 0.0)).abs() < b.half_thickness(q.x) + 0.499 * dx;
+            !inside && g.iter().all(|gx| (gx - x).norm() >= 0.5 * dx)
+        });
+        if clear {
+            parts.push(Kind::Fluid, x, fluid.u[i], fluid.rho[i], fluid.p[i], fluid.m[i]);
+        }
+    }
+    add_walls(case, &mut parts);
+    for (b, body) in bodies.iter_mut().enumerate() {
+        body.first = parts.len();
+        for (k, &x) in ghosts[b].iter().enumerate() {
+            let (_, u, _) = body.ghost(k, 0.0);
+            parts.push(Kind::Body, x, u, case.fluid.rho0, 0.0, case.fluid.rho0 * dx * dx);
+            let i = parts.len() - 1;
+            parts.body[i] = b as u16;
+            parts.no_slip[i] = body.no_slip;
+        }
+    }
+    (parts, bodies)
+}
+
+/// The fluid lattice of the case's blocks, before bodies are cut out of it.
+fn fluid_particles(case: &Case) -> Particles {
     let dx = case.discretisation.dx;
     let dom = domain(case);
     let eos = params(case).eos;
@@ -92,7 +138,6 @@ pub fn particles(case: &Case) -> Particles {
             }
         }
     }
-    add_walls(case, &mut parts);
     parts
 }
 

@@ -417,14 +417,35 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame) {
         )
         .ok();
     }
+    for b in &frame.bodies {
+        rec.log(
+            format!("bodies/{}/outline", b.name),
+            &rerun::LineStrips2D::new([b.outline.clone()]).with_colors([rerun::Color::from_rgb(20, 20, 20)]).with_radii([r / 2.0]),
+        )
+        .ok();
+        rec.log(
+            format!("bodies/{}/particles", b.name),
+            &rerun::Points2D::new(b.particles.iter().copied()).with_radii([r]).with_colors([rerun::Color::from_rgb(120, 120, 120)]),
+        )
+        .ok();
+    }
     for (c, v) in info.columns.iter().zip(&frame.row) {
         if c.name == "t" || c.name == "step" {
             continue;
         }
-        rec.log(format!("plots/{}", c.name), &rerun::Scalars::single(*v)).ok();
+        rec.log(plot_path(&c.name), &rerun::Scalars::single(*v)).ok();
     }
     for m in &frame.log {
         rec.log("log", &rerun::TextLog::new(m.clone()).with_level(rerun::TextLogLevel::WARN)).ok();
+    }
+}
+
+/// The `/plots` entity of a series column: `body.<name>.<q>` goes to `/plots/bodies/<name>/<q>`,
+/// every other column to `/plots/<column>`.
+pub fn plot_path(column: &str) -> String {
+    match column.strip_prefix("body.").and_then(|r| r.rsplit_once('.')) {
+        Some((name, q)) => format!("plots/bodies/{name}/{q}"),
+        None => format!("plots/{column}"),
     }
 }
 

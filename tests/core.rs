@@ -42,7 +42,7 @@ fn kernel_normalisation_and_gradient_moments_on_a_lattice() {
     let vol = vec![dx * dx; x.len()];
     let i = 25 * 50 + 25;
     let nl = NeighbourList::build(&x, &dom, k.support(), 0.0, &|_, _| true);
-    let ctx = PairCtx { x: &x, domain: &dom, kernel: &k };
+    let ctx = PairCtx { x: &x, domain: &dom, kernel: &k, cut: None };
     let mut sw = k.w(0.0) * dx * dx;
     let mut sg = V2::zeros();
     ctx.pairs(i, nl.of(i), |j, d, r, f| {

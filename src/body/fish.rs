@@ -56,6 +56,17 @@ impl Undulation {
         }
     }
 
+    /// h(x, t) alone (m).
+    #[inline]
+    pub fn h(&self, x: f64, t: f64) -> f64 {
+        let a1 = self.a1(x).0;
+        if a1 == 0.0 {
+            return 0.0;
+        }
+        let a2 = self.a2(t).0;
+        self.h_max * a1 * a2 * (2.0 * PI * (x / self.wavelength - t / self.period)).sin()
+    }
+
     /// h and its derivatives at (x, t): [h, h_t, h_tt, h_x, h_xt, h_xtt] (m, m/s, m/s², –, 1/s, 1/s²).
     pub fn deflection(&self, x: f64, t: f64) -> [f64; 6] {
         let (a1, a1x) = self.a1(x);

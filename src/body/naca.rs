@@ -77,18 +77,6 @@ impl Naca {
     /// keeps only the points with |n| < y_t, is biased at the thin nose and tail: +0.7 % area at
     /// L/Δx = 100).
     pub fn fill(&self, dx: f64) -> Vec<(f64, f64)> {
-        let mut pts = Vec::new();
-        let ni = (self.chord / dx).ceil() as usize;
-        for i in 0..ni {
-            let s = (i as f64 + 0.5) * dx;
-            if s > self.chord {
-                break;
-            }
-            let k = (2.0 * self.half_thickness(s) / dx).round() as usize;
-            for j in 0..k {
-                pts.push((s, (j as f64 - 0.5 * (k as f64 - 1.0)) * dx));
-            }
-        }
-        pts
+        super::fill_columns(self.chord, dx, |s| self.half_thickness(s))
     }
 }

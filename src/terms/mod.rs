@@ -19,6 +19,8 @@ pub struct PairCtx<'a> {
     pub x: &'a [V2],
     pub domain: &'a Domain,
     pub kernel: &'a WendlandC2,
+    /// Pairs cut by a thin body (model.md, "Bodies thinner than the kernel"); None without bodies.
+    pub cut: Option<crate::body::Cut<'a>>,
 }
 
 impl PairCtx<'_> {
@@ -38,6 +40,11 @@ impl PairCtx<'_> {
             let r2 = d.norm_squared();
             if r2 >= s2 || r2 == 0.0 {
                 continue;
+            }
+            if let Some(c) = &self.cut {
+                if c.blocked(i, j, xi, xi + d) {
+                    continue;
+                }
             }
             let r = r2.sqrt();
             f(j, d, r, self.kernel.grad_factor(r));
