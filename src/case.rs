@@ -464,6 +464,10 @@ pub struct OutputCfg {
     /// Interval between output frames and series rows (s); default t_end/100.
     #[serde(default)]
     pub every: Option<f64>,
+    /// Also write ParaView files at every output frame: `OUT/vtk/*.vtp` and `*.pvd` (–), default
+    /// false.
+    #[serde(default)]
+    pub vtk: bool,
 }
 
 impl Default for OutputCfg {

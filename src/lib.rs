@@ -21,6 +21,7 @@ pub mod series;
 pub mod setup;
 pub mod terms;
 pub mod timestep;
+pub mod vtk;
 
 /// 2-D vector (m, m/s, …).
 pub type V2 = nalgebra::Vector2<f64>;

@@ -213,9 +213,16 @@ pub fn run_with(case: &Case, opts: &Options, sinks: &mut [Box<dyn Sink>]) -> std
     let mut rows = Vec::new();
     let mut started = false;
     let mut clamped_reported = 0u64;
+    let mut vtk = match &opts.out_dir {
+        Some(dir) if case.output.vtk => Some(crate::vtk::VtkWriter::create(dir)?),
+        _ => None,
+    };
     let mut sample = |s: &mut Solver, rows: &mut Vec<Vec<f64>>, sinks: &mut [Box<dyn Sink>]| -> std::io::Result<()> {
         s.surface(None);
         let row = diagnostics::sample_all(s, &extras);
+        if let Some(v) = vtk.as_mut() {
+            v.frame(s)?;
+        }
         if let Some(w) = writer.as_mut() {
             w.row(&row)?;
         }

@@ -90,3 +90,32 @@ fn a_viewer_that_never_answers_does_not_hold_up_the_run() {
     let d = deltafish::recording::read(&rrd).unwrap();
     assert_eq!(d.steps("/fluid/vorticity").len(), 101);
 }
+
+#[test]
+fn a_fish_recording_holds_its_body_outline_particles_and_plots() {
+    // recording.md: /bodies/<name>/outline (LineStrips2D), /bodies/<name>/particles (Points2D),
+    // body series under /plots/bodies/<name>/...; bodies.csv has a row every step.
+    let dir = tmp("fish");
+    let rrd = dir.join("fish.rrd");
+    let sets = ["time.t_end=0.0556", "output.every=0.0278"].map(String::from);
+    let case = Case::load(std::path::Path::new("cases/fish.toml"), &sets).unwrap();
+    let kept = Arc::new(Mutex::new(Vec::new()));
+    let mut sinks: Vec<Box<dyn Sink>> =
+        vec![Box::new(RerunSink::new(Some(&rrd), None).unwrap()), Box::new(Keep(kept.clone()))];
+    let s = run::run_with(&case, &Options { out_dir: Some(dir.clone()), progress: false, max_steps: None }, &mut sinks).unwrap();
+    drop(sinks);
+    let d = deltafish::recording::read(&rrd).unwrap();
+    assert!(d.archetypes("/bodies/fish/outline").contains("rerun.archetypes.LineStrips2D"));
+    assert!(d.archetypes("/bodies/fish/particles").contains("rerun.archetypes.Points2D"));
+    for q in ["x", "vx", "fx", "fy", "torque", "fx_pressure", "fx_viscous", "power"] {
+        let p = format!("/plots/bodies/fish/{q}");
+        assert!(d.archetypes(&p).contains("rerun.archetypes.Scalars"), "{p}");
+    }
+    let frames = kept.lock().unwrap().clone();
+    assert_eq!(d.steps("/bodies/fish/outline"), frames.iter().map(|f| f.step as i64).collect());
+    let f = frames.last().unwrap();
+    assert_eq!(d.positions("/bodies/fish/particles", f.step as i64).unwrap(), f.bodies[0].particles);
+    let (names, rows) = deltafish::series::read(&dir.join("bodies.csv")).unwrap();
+    assert_eq!(rows.len() as u64, s.steps, "one bodies.csv row per step");
+    assert!(names.contains(&"body.fish.fx_viscous".to_string()));
+}

@@ -1,0 +1,37 @@
+#!/usr/bin/env python3
+"""Cycle means of a body's columns in bodies.csv (one row per step), weighted by Δt.
+
+usage: cycle_means.py RUN_DIR [--body NAME] [--period T] [--last K]
+Prints, per tail-beat period, the mean surge speed vx, force fx (thrust − drag), and power;
+then the mean over the last K periods (default 3): the cruising speed of a free fish, the net
+thrust of a towed one.
+"""
+import argparse, csv, os, sys
+
+ap = argparse.ArgumentParser()
+ap.add_argument("run_dir")
+ap.add_argument("--body", default=None)
+ap.add_argument("--period", type=float, default=0.278)
+ap.add_argument("--last", type=int, default=3)
+a = ap.parse_args()
+rows = list(csv.reader(open(os.path.join(a.run_dir, "bodies.csv"))))
+names = [c.split(" [")[0] for c in rows[0]]
+data = [list(map(float, r)) for r in rows[1:] if r]
+body = a.body or names[3].split(".")[1]
+col = lambda q: names.index(f"body.{body}.{q}")
+it, idt, iv, ifx, ip = names.index("t"), names.index("dt"), col("vx"), col("fx"), col("power")
+n = int(data[-1][it] / a.period + 1e-6)
+means = []
+for k in range(n):
+    lo, hi = k * a.period, (k + 1) * a.period + 1e-9
+    sel = [r for r in data if lo < r[it] <= hi]
+    w = sum(r[idt] for r in sel)
+    m = [sum(r[c] * r[idt] for r in sel) / w for c in (iv, ifx, ip)]
+    means.append(m)
+    print(f"period {k + 1:2d}: vx {m[0]:.4f} m/s  fx {m[1]:+.4f} N/m  power {m[2]:.3f} W/m")
+if len(means) >= a.last:
+    last = means[-a.last:]
+    v, f, p = (sum(m[i] for m in last) / a.last for i in range(3))
+    print(f"last {a.last} periods: vx {v:.4f} m/s  fx {f:+.4f} N/m  power {p:.3f} W/m")
+else:
+    sys.exit(f"only {len(means)} whole periods in {a.run_dir}")
