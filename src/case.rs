@@ -468,6 +468,11 @@ pub struct OutputCfg {
     /// false.
     #[serde(default)]
     pub vtk: bool,
+    /// Write an exact checkpoint `OUT/checkpoints/step_NNNNNNNN.dfc` at the first output time
+    /// after every multiple of this interval, and at the end (s); default: none.
+    /// `deltafish resume FILE` goes on from one, bit for bit.
+    #[serde(default)]
+    pub checkpoint_every: Option<f64>,
 }
 
 impl Default for OutputCfg {
@@ -709,6 +714,9 @@ impl Case {
         }
         if let Some(e) = self.output.every {
             pos("output.every", e, "s")?;
+        }
+        if let Some(e) = self.output.checkpoint_every {
+            pos("output.checkpoint_every", e, "s")?;
         }
         nonneg("initial.perturb", self.initial.perturb, "fraction of Δx")?;
         if self.initial.perturb > 0.5 {

@@ -8,6 +8,7 @@ pub mod bench;
 pub mod body;
 pub mod case;
 pub mod check;
+pub mod checkpoint;
 pub mod diagnostics;
 pub mod domain;
 pub mod exact;

@@ -45,6 +45,32 @@ enum Cmd {
         #[arg(long, value_name = "FILE.rrd")]
         save: Option<PathBuf>,
     },
+    /// Go on from a checkpoint (`output.checkpoint_every`), bit for bit as if never stopped.
+    Resume {
+        /// The checkpoint (OUT/checkpoints/step_NNNNNNNN.dfc).
+        checkpoint: PathBuf,
+        /// Refuse the checkpoint unless it belongs to this case file (resolved with --set).
+        #[arg(long)]
+        case: Option<PathBuf>,
+        /// Overrides for --case, as for `run`.
+        #[arg(long = "set", value_name = "KEY=VALUE", requires = "case")]
+        sets: Vec<String>,
+        /// Output directory (default: the run directory the checkpoint is in).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// No viewer and no recording: series only.
+        #[arg(long, conflicts_with_all = ["spawn", "connect", "save"])]
+        headless: bool,
+        /// Start a Rerun viewer and stream to it.
+        #[arg(long, conflicts_with = "connect")]
+        spawn: bool,
+        /// Stream to a running Rerun viewer.
+        #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "")]
+        connect: Option<String>,
+        /// Record every frame to this .rrd file (default: OUT/recording.rrd whenever not headless).
+        #[arg(long, value_name = "FILE.rrd")]
+        save: Option<PathBuf>,
+    },
     /// Run a case and compare it with the reference it declares (exit 0 pass, 1 fail, 2 bad input).
     Check {
         #[command(flatten)]
@@ -107,7 +133,7 @@ struct Viewing {
     save: Option<PathBuf>,
 }
 
-fn sinks(v: &Viewing, dir: &std::path::Path) -> Result<Vec<Box<dyn Sink>>, ExitCode> {
+fn sinks(v: &Viewing, dir: &std::path::Path, from_step: u64) -> Result<Vec<Box<dyn Sink>>, ExitCode> {
     use deltafish::viewer::{self, Live, RerunSink};
     if v.headless {
         return Ok(vec![]);
@@ -130,7 +156,11 @@ fn sinks(v: &Viewing, dir: &std::path::Path) -> Result<Vec<Box<dyn Sink>>, ExitC
         }
         None
     };
-    let save = v.save.clone().unwrap_or_else(|| viewer::default_recording(dir));
+    // A resumed run records beside the original recording, never over it.
+    let save = v.save.clone().unwrap_or_else(|| match from_step {
+        0 => viewer::default_recording(dir),
+        n => dir.join(format!("recording-from-step-{n}.rrd")),
+    });
     if let Some(parent) = save.parent() {
         std::fs::create_dir_all(parent).map_err(|e| {
             eprintln!("error: cannot create {}: {e}", parent.display());
@@ -155,10 +185,27 @@ fn sinks(v: &Viewing, dir: &std::path::Path) -> Result<Vec<Box<dyn Sink>>, ExitC
 }
 
 fn run_case(case: &Case, dir: PathBuf, viewing: &Viewing) -> Result<run::Summary, ExitCode> {
+    run_case_from(case, dir, viewing, None)
+}
+
+fn run_case_from(
+    case: &Case,
+    dir: PathBuf,
+    viewing: &Viewing,
+    resume: Option<(deltafish::scheme::Solver, deltafish::checkpoint::LoopState)>,
+) -> Result<run::Summary, ExitCode> {
     ctrlc::set_handler(|| run::INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst)).ok();
     let opts = Options { out_dir: Some(dir.clone()), progress: true, max_steps: None };
-    let mut sinks = sinks(viewing, &dir)?;
-    let summary = run::run_with(case, &opts, &mut sinks).map_err(|e| {
+    if let Err(e) = std::fs::create_dir_all(&dir).and_then(|_| {
+        let probe = dir.join(".deltafish-write-test");
+        std::fs::write(&probe, b"").and_then(|_| std::fs::remove_file(&probe))
+    }) {
+        eprintln!("error: cannot write the output directory {}: {e}", dir.display());
+        return Err(ExitCode::from(2));
+    }
+    let from_step = resume.as_ref().map_or(0, |(s, _)| s.step);
+    let mut sinks = sinks(viewing, &dir, from_step)?;
+    let summary = run::run_from(case, &opts, &mut sinks, resume).map_err(|e| {
         eprintln!("error: cannot write the output directory {}: {e}", dir.display());
         ExitCode::from(2)
     })?;
@@ -237,6 +284,34 @@ fn main() -> ExitCode {
             };
             let viewing = Viewing { headless, spawn, connect, save };
             match run_case(&case, out_dir(&case, out), &viewing) {
+                Ok(s) if matches!(s.ending, Ending::BlowUp(_)) => ExitCode::from(1),
+                Ok(s) if s.ending == Ending::Interrupted => ExitCode::from(130),
+                Ok(_) => ExitCode::SUCCESS,
+                Err(e) => e,
+            }
+        }
+        Cmd::Resume { checkpoint, case, sets, out, headless, spawn, connect, save } => {
+            let expect = match &case {
+                Some(path) => match load(&CaseArgs { case: path.clone(), sets }) {
+                    Ok(c) => Some(c),
+                    Err(e) => return e,
+                },
+                None => None,
+            };
+            let (case, solver, lp) = match deltafish::checkpoint::read(&checkpoint, expect.as_ref()) {
+                Ok(r) => r,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            // Default: the run directory holding checkpoints/.
+            let dir = out.unwrap_or_else(|| {
+                checkpoint.parent().and_then(|p| p.parent()).map(PathBuf::from).unwrap_or_else(|| out_dir(&case, None))
+            });
+            eprintln!("resuming case {} at t = {:e} s, step {} into {}", case.name, solver.t, solver.step, dir.display());
+            let viewing = Viewing { headless, spawn, connect, save };
+            match run_case_from(&case, dir, &viewing, Some((solver, lp))) {
                 Ok(s) if matches!(s.ending, Ending::BlowUp(_)) => ExitCode::from(1),
                 Ok(s) if s.ending == Ending::Interrupted => ExitCode::from(130),
                 Ok(_) => ExitCode::SUCCESS,

@@ -200,6 +200,12 @@ impl NeighbourList {
             .any(|(a, b)| domain.min_image(a - b).norm_squared() > lim2)
     }
 
+    /// The positions the lists were built at (m): with the same particle order they rebuild the
+    /// very same lists (a restart relies on it).
+    pub fn build_positions(&self) -> &[V2] {
+        &self.x_build
+    }
+
     /// Search radius the lists were built with (m).
     pub fn radius(&self) -> f64 {
         self.radius

@@ -7,6 +7,7 @@ use crate::integrator::{self, BlowUp};
 use crate::scheme::Solver;
 use crate::series::SeriesWriter;
 use crate::frame::{self, RunInfo, Sink};
+use crate::checkpoint::LoopState;
 use crate::setup;
 use std::sync::Arc;
 use serde_json::json;
@@ -184,14 +185,38 @@ fn run_info(case: &Case, s: &Solver, first: &crate::frame::Frame) -> RunInfo {
 /// As `run`, feeding every output frame to `sinks` (started before the first frame, finished
 /// whatever the ending).
 pub fn run_with(case: &Case, opts: &Options, sinks: &mut [Box<dyn Sink>]) -> std::io::Result<Summary> {
-    let mut solver = build(case);
+    run_from(case, opts, sinks, None)
+}
+
+/// As `run_with`, from a checkpoint's solver and loop state when `resume` is given: the series
+/// files are written again with the rows the checkpoint carries, then the run goes on exactly as
+/// the one that wrote it would have.
+pub fn run_from(
+    case: &Case,
+    opts: &Options,
+    sinks: &mut [Box<dyn Sink>],
+    resume: Option<(Solver, LoopState)>,
+) -> std::io::Result<Summary> {
+    let resuming = resume.is_some();
+    let (mut solver, mut lp) = match resume {
+        Some(r) => r,
+        None => {
+            let s = build(case);
+            let ke0 = diagnostics::kinetic_energy(&s);
+            (s, LoopState { next_output: 0, ke0, ..Default::default() })
+        }
+    };
     let columns = diagnostics::columns_of(case);
     let mut writer = match &opts.out_dir {
         Some(dir) => {
             std::fs::create_dir_all(dir)?;
             std::fs::write(dir.join("case.toml"), case.to_toml())?;
             write_run_json(dir, case, None)?;
-            Some(SeriesWriter::create(&dir.join("series.csv"), &columns)?)
+            let mut w = SeriesWriter::create(&dir.join("series.csv"), &columns)?;
+            for r in &lp.rows {
+                w.row(r)?;
+            }
+            Some(w)
         }
         None => None,
     };
@@ -204,27 +229,49 @@ pub fn run_with(case: &Case, opts: &Options, sinks: &mut [Box<dyn Sink>]) -> std
         c
     };
     let mut body_writer = match &opts.out_dir {
-        Some(dir) if !case.bodies.is_empty() => Some(SeriesWriter::create_buffered(&dir.join("bodies.csv"), &body_columns)?),
+        Some(dir) if !case.bodies.is_empty() => {
+            let mut w = SeriesWriter::create_buffered(&dir.join("bodies.csv"), &body_columns)?;
+            for r in &lp.body_rows {
+                w.row(r)?;
+            }
+            w.flush()?;
+            Some(w)
+        }
         _ => None,
     };
-    let extras = diagnostics::Extras::of(case, diagnostics::kinetic_energy(&solver));
+    let checkpoints = match (&opts.out_dir, case.output.checkpoint_every) {
+        (Some(dir), Some(every)) => {
+            std::fs::create_dir_all(dir.join("checkpoints"))?;
+            Some((dir.join("checkpoints"), every))
+        }
+        _ => None,
+    };
+    let extras = diagnostics::Extras::of(case, lp.ke0);
     let every = case.output_every();
     let t_end = case.time.t_end;
-    let mut rows = Vec::new();
     let mut started = false;
     let mut clamped_reported = 0u64;
     let mut vtk = match &opts.out_dir {
-        Some(dir) if case.output.vtk => Some(crate::vtk::VtkWriter::create(dir)?),
+        Some(dir) if case.output.vtk => {
+            let prior: Vec<f64> = lp.rows.iter().map(|r| r[0]).collect();
+            Some(crate::vtk::VtkWriter::create(dir, &prior, &crate::vtk::VtkWriter::names(case))?)
+        }
         _ => None,
     };
-    let mut sample = |s: &mut Solver, rows: &mut Vec<Vec<f64>>, sinks: &mut [Box<dyn Sink>]| -> std::io::Result<()> {
+    // Sample at an output time: series row (unless `record` is false: a resumed run's first
+    // frame, whose row the checkpoint already holds), ParaView files, frames to the sinks.
+    let mut sample = |s: &mut Solver, rows: &mut Vec<Vec<f64>>, sinks: &mut [Box<dyn Sink>], record: bool| -> std::io::Result<()> {
         s.surface(None);
         let row = diagnostics::sample_all(s, &extras);
         if let Some(v) = vtk.as_mut() {
-            v.frame(s)?;
+            if record {
+                v.frame(s)?;
+            }
         }
         if let Some(w) = writer.as_mut() {
-            w.row(&row)?;
+            if record {
+                w.row(&row)?;
+            }
         }
         if !sinks.is_empty() {
             let mut log = Vec::new();
@@ -248,15 +295,26 @@ pub fn run_with(case: &Case, opts: &Options, sinks: &mut [Box<dyn Sink>]) -> std
                 k.frame(&f);
             }
         }
-        rows.push(row);
+        if record {
+            rows.push(row);
+        }
         Ok(())
     };
-    sample(&mut solver, &mut rows, sinks)?;
+    let mut next_checkpoint = match checkpoints {
+        Some((_, e)) => ((solver.t / e + 1e-9).floor() + 1.0) * e,
+        None => f64::INFINITY,
+    };
+    if resuming {
+        sample(&mut solver, &mut lp.rows, sinks, false)?;
+    } else {
+        sample(&mut solver, &mut lp.rows, sinks, true)?;
+        lp.next_output = 1;
+    }
     let start = Instant::now();
     let progress = crate::run::Progress::new(opts.progress, t_end);
-    let mut k_out = 1u64;
     let mut ending = Ending::Completed;
     let eps = 1e-9 * every;
+    let steps0 = solver.step;
     while solver.t < t_end - eps {
         if INTERRUPTED.load(Ordering::SeqCst) {
             ending = Ending::Interrupted;
@@ -265,7 +323,7 @@ pub fn run_with(case: &Case, opts: &Options, sinks: &mut [Box<dyn Sink>]) -> std
         if opts.max_steps.is_some_and(|m| solver.step >= m) {
             break;
         }
-        let t_out = (k_out as f64 * every).min(t_end);
+        let t_out = (lp.next_output as f64 * every).min(t_end);
         match integrator::step(&mut solver, t_out) {
             Ok(()) => {}
             Err(BlowUp { step, t, id, what }) => {
@@ -274,19 +332,31 @@ pub fn run_with(case: &Case, opts: &Options, sinks: &mut [Box<dyn Sink>]) -> std
                 break;
             }
         }
-        if let Some(w) = body_writer.as_mut() {
+        if !case.bodies.is_empty() {
             let mut row = vec![solver.t, solver.step as f64, solver.dt];
             for b in &solver.bodies {
                 row.extend(diagnostics::body_values(b));
             }
-            w.row(&row)?;
+            if let Some(w) = body_writer.as_mut() {
+                w.row(&row)?;
+            }
+            lp.body_rows.push(row);
         }
         if solver.t >= t_out - eps {
             if let Some(w) = body_writer.as_mut() {
                 w.flush()?;
             }
-            sample(&mut solver, &mut rows, sinks)?;
-            k_out += 1;
+            sample(&mut solver, &mut lp.rows, sinks, true)?;
+            lp.next_output += 1;
+            let last = solver.t >= t_end - eps;
+            if let Some((dir, e)) = &checkpoints {
+                if solver.t >= next_checkpoint - eps || last {
+                    crate::checkpoint::write(&dir.join(format!("step_{:08}.dfc", solver.step)), case, &solver, &lp)?;
+                    while next_checkpoint <= solver.t + eps {
+                        next_checkpoint += e;
+                    }
+                }
+            }
         }
         progress.update(solver.t, solver.step, start.elapsed().as_secs_f64());
     }
@@ -303,14 +373,15 @@ pub fn run_with(case: &Case, opts: &Options, sinks: &mut [Box<dyn Sink>]) -> std
         k.finish(&ending_text);
     }
     let wall = start.elapsed().as_secs_f64();
+    let steps = solver.step - steps0;
     let summary = Summary {
         columns,
-        rows,
+        rows: lp.rows,
         ending,
         steps: solver.step,
         n_fluid: solver.parts.n_fluid,
         wall_seconds: wall,
-        particle_steps_per_second: solver.step as f64 * solver.parts.n_fluid as f64 / wall.max(1e-12),
+        particle_steps_per_second: steps as f64 * solver.parts.n_fluid as f64 / wall.max(1e-12),
     };
     if let Some(dir) = &opts.out_dir {
         write_run_json(dir, case, Some(&summary))?;

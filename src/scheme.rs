@@ -144,11 +144,19 @@ impl Solver {
                 self.update_cut_mask();
             }
         }
+        let x = self.parts.x.clone();
+        self.build_lists_at(&x);
+    }
+
+    /// Build the neighbour lists at positions `x` (the current ones, or a checkpoint's build
+    /// positions) without reordering.
+    pub fn build_lists_at(&mut self, x: &[V2]) {
+        let nf = self.parts.n_fluid;
         // Fluid particles see everyone; ghosts need only fluid neighbours.
         let accept = move |i: usize, j: usize| i < nf || j < nf;
         let builds = self.nl.builds;
         self.nl = NeighbourList::build(
-            &self.parts.x,
+            x,
             &self.domain,
             self.params.kernel.support(),
             self.params.skin,
@@ -191,7 +199,7 @@ impl Solver {
     }
 
     /// Recompute the per-particle body masks (after the bodies moved or the fluid was reordered).
-    fn update_cut_mask(&mut self) {
+    pub(crate) fn update_cut_mask(&mut self) {
         if self.bodies.is_empty() {
             return;
         }

@@ -90,11 +90,22 @@ fn pvd(entries: &[(f64, String)]) -> String {
 }
 
 impl VtkWriter {
-    /// Create `dir/vtk/`.
-    pub fn create(dir: &Path) -> std::io::Result<Self> {
+    /// Create `dir/vtk/`. A resumed run passes the times of the frames written before its
+    /// checkpoint and the collections' names, so its .pvd files list them too and its frames
+    /// are numbered after them.
+    pub fn create(dir: &Path, prior_times: &[f64], names: &[String]) -> std::io::Result<Self> {
         let dir = dir.join("vtk");
         std::fs::create_dir_all(&dir)?;
-        Ok(VtkWriter { dir, series: Vec::new(), frame: 0 })
+        let series = names
+            .iter()
+            .map(|n| (n.clone(), prior_times.iter().enumerate().map(|(k, &t)| (t, format!("{n}_{k:06}.vtp"))).collect()))
+            .collect();
+        Ok(VtkWriter { dir, series, frame: prior_times.len() })
+    }
+
+    /// The collection names of a case: `particles` and `body_<name>` for each body.
+    pub fn names(case: &crate::case::Case) -> Vec<String> {
+        std::iter::once("particles".to_string()).chain(case.bodies.iter().map(|b| format!("body_{}", b.name))).collect()
     }
 
     fn add(&mut self, series: &str, t: f64, body: String) -> std::io::Result<()> {

@@ -1,0 +1,300 @@
+//! Exact checkpoints: everything a run needs to go on bit for bit as if it had never stopped.
+//!
+//! File layout (version 1): one line of JSON (format version, crate version, case name, the
+//! resolved case TOML and its FNV-1a hash, t, step, Δt, counters, the run loop's next output
+//! index, array lengths), then raw little-endian arrays in a fixed order: every particle field,
+//! the neighbour lists' build positions (so the lists are rebuilt identical), each body's frame
+//! state and forces, and the series rows written so far (series.csv and bodies.csv), so that a
+//! resumed run writes the same files as an uninterrupted one.
+
+use crate::case::Case;
+use crate::particles::{Kind, SurfaceClass};
+use crate::scheme::Solver;
+use crate::timestep::DtLimit;
+use crate::{M2, V2};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Checkpoint format version.
+pub const FORMAT: u32 = 1;
+
+/// FNV-1a 64 of a text (the resolved case).
+pub fn hash(text: &str) -> String {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for b in text.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    format!("{h:016x}")
+}
+
+#[derive(Serialize, Deserialize)]
+struct Header {
+    format: u32,
+    deltafish_version: String,
+    case_name: String,
+    case_hash: String,
+    case_toml: String,
+    t: f64,
+    step: u64,
+    dt: f64,
+    dt_stable: f64,
+    dt_limit: String,
+    clamped_shifts: u64,
+    t_stage: f64,
+    builds: u64,
+    n: usize,
+    n_fluid: usize,
+    bodies: usize,
+    next_output: u64,
+    ke0: f64,
+    series_rows: usize,
+    series_cols: usize,
+    body_rows: usize,
+    body_cols: usize,
+}
+
+/// The run loop's state beside the solver's.
+#[derive(Clone, Debug, Default)]
+pub struct LoopState {
+    /// Index of the next output time (t = k · output.every).
+    pub next_output: u64,
+    /// series.csv rows so far.
+    pub rows: Vec<Vec<f64>>,
+    /// bodies.csv rows so far.
+    pub body_rows: Vec<Vec<f64>>,
+    /// Kinetic energy at t = 0 (J/m), for `ke_ratio`.
+    pub ke0: f64,
+}
+
+/// Why a checkpoint cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    #[error("cannot read checkpoint {path}: {source}")]
+    Io { path: String, source: std::io::Error },
+    #[error("{path} is not a deltafish checkpoint: {msg}")]
+    Format { path: String, msg: String },
+    #[error("{path} was written by deltafish {found} (checkpoint format {format}); this is deltafish {ours}: a checkpoint is only resumed by the version that wrote it")]
+    Version { path: String, found: String, format: u32, ours: String },
+    #[error("{path} is from case `{found}` (case hash {found_hash}), not from {case} (case hash {hash}): resume it without --case, or start that case afresh")]
+    Case { path: String, found: String, found_hash: String, case: String, hash: String },
+    #[error("{path}: the case stored in the checkpoint no longer loads: {msg}")]
+    BadCase { path: String, msg: String },
+}
+
+struct W(Vec<u8>);
+impl W {
+    fn f(&mut self, v: f64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn v(&mut self, v: V2) {
+        self.f(v.x);
+        self.f(v.y);
+    }
+    fn u(&mut self, v: u64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+}
+
+struct R<'a>(&'a [u8], usize);
+impl R<'_> {
+    fn take(&mut self, n: usize) -> Result<&[u8], String> {
+        let s = self.0.get(self.1..self.1 + n).ok_or("truncated")?;
+        self.1 += n;
+        Ok(s)
+    }
+    fn f(&mut self) -> Result<f64, String> {
+        Ok(f64::from_le_bytes(self.take(8)?.try_into().unwrap()))
+    }
+    fn v(&mut self) -> Result<V2, String> {
+        Ok(V2::new(self.f()?, self.f()?))
+    }
+    fn u(&mut self) -> Result<u64, String> {
+        Ok(u64::from_le_bytes(self.take(8)?.try_into().unwrap()))
+    }
+}
+
+fn limit_name(l: DtLimit) -> String {
+    l.name().to_string()
+}
+
+fn limit_of(s: &str) -> DtLimit {
+    match s {
+        "viscous" => DtLimit::Viscous,
+        "force" => DtLimit::Force,
+        "output" => DtLimit::Output,
+        _ => DtLimit::Acoustic,
+    }
+}
+
+/// Write a checkpoint of the solver and the run loop to `path` (via a temporary file, so a
+/// crash while writing never leaves a torn checkpoint).
+pub fn write(path: &Path, case: &Case, s: &Solver, lp: &LoopState) -> std::io::Result<()> {
+    let toml = case.to_toml();
+    let p = &s.parts;
+    let n = p.len();
+    let width = |rows: &[Vec<f64>]| rows.first().map_or(0, |r| r.len());
+    let h = Header {
+        format: FORMAT,
+        deltafish_version: crate::VERSION.into(),
+        case_name: case.name.clone(),
+        case_hash: hash(&toml),
+        case_toml: toml,
+        t: s.t,
+        step: s.step,
+        dt: s.dt,
+        dt_stable: s.dt_stable,
+        dt_limit: limit_name(s.dt_limit),
+        clamped_shifts: s.clamped_shifts,
+        t_stage: s.t_stage,
+        builds: s.nl.builds,
+        n,
+        n_fluid: p.n_fluid,
+        bodies: s.bodies.len(),
+        next_output: lp.next_output,
+        ke0: lp.ke0,
+        series_rows: lp.rows.len(),
+        series_cols: width(&lp.rows),
+        body_rows: lp.body_rows.len(),
+        body_cols: width(&lp.body_rows),
+    };
+    let mut w = W(serde_json::to_vec(&h).unwrap());
+    w.0.push(b'\n');
+    for i in 0..n {
+        w.u(p.id[i] as u64);
+        w.u(p.kind[i] as u64);
+        w.u(p.body[i] as u64);
+        w.u(p.no_slip[i] as u64);
+        w.u(p.class[i] as u64);
+        w.v(p.x[i]);
+        w.v(p.u[i]);
+        w.f(p.rho[i]);
+        w.f(p.p[i]);
+        w.f(p.m[i]);
+        w.v(p.u_visc[i]);
+        w.v(p.a_ghost[i]);
+        w.f(p.lambda[i]);
+        for k in 0..4 {
+            w.f(p.l[i][k]);
+        }
+        w.v(p.normal[i]);
+        w.v(p.grad_rho[i]);
+    }
+    for x in s.nl.build_positions() {
+        w.v(*x);
+    }
+    for b in &s.bodies {
+        for v in [b.x, b.v, b.a, b.centroid] {
+            w.v(v);
+        }
+        for f in [&b.force, &b.step_force] {
+            for v in [f.f, f.f_pressure, f.f_viscous] {
+                w.v(v);
+            }
+            w.f(f.torque);
+            w.f(f.power);
+        }
+    }
+    for r in lp.rows.iter().chain(&lp.body_rows) {
+        for &v in r {
+            w.f(v);
+        }
+    }
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, &w.0)?;
+    std::fs::rename(&tmp, path)
+}
+
+/// Read a checkpoint: the case it belongs to, and a solver and loop state equal to those that
+/// wrote it (neighbour lists rebuilt at their build positions, body masks recomputed).
+/// `expect_case`: refuse the checkpoint unless its case is this one.
+pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Solver, LoopState), CheckpointError> {
+    let ps = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| CheckpointError::Io { path: ps.clone(), source: e })?;
+    let fmt = |msg: &str| CheckpointError::Format { path: ps.clone(), msg: msg.into() };
+    let nl = bytes.iter().position(|&b| b == b'\n').ok_or_else(|| fmt("no header line"))?;
+    let h: Header = serde_json::from_slice(&bytes[..nl]).map_err(|e| fmt(&format!("bad header: {e}")))?;
+    if h.format != FORMAT || h.deltafish_version != crate::VERSION {
+        return Err(CheckpointError::Version { path: ps, found: h.deltafish_version, format: h.format, ours: crate::VERSION.into() });
+    }
+    if hash(&h.case_toml) != h.case_hash {
+        return Err(fmt("the stored case does not match its hash (the file is damaged)"));
+    }
+    if let Some(c) = expect_case {
+        let ours = hash(&c.to_toml());
+        if ours != h.case_hash {
+            return Err(CheckpointError::Case { path: ps, found: h.case_name, found_hash: h.case_hash, case: format!("case `{}`", c.name), hash: ours });
+        }
+    }
+    let case = Case::from_toml(&h.case_toml, &ps, &[]).map_err(|e| CheckpointError::BadCase { path: ps.clone(), msg: e.to_string() })?;
+    let mut s = crate::run::build(&case);
+    if s.parts.len() != h.n || s.parts.n_fluid != h.n_fluid || s.bodies.len() != h.bodies {
+        return Err(fmt("particle counts differ from what its case builds"));
+    }
+    let mut r = R(&bytes[nl + 1..], 0);
+    let e = |m: String| fmt(&m);
+    {
+        let p = &mut s.parts;
+        for i in 0..h.n {
+            p.id[i] = r.u().map_err(e)? as u32;
+            p.kind[i] = match r.u().map_err(e)? {
+                0 => Kind::Fluid,
+                1 => Kind::Wall,
+                _ => Kind::Body,
+            };
+            p.body[i] = r.u().map_err(e)? as u16;
+            p.no_slip[i] = r.u().map_err(e)? != 0;
+            p.class[i] = match r.u().map_err(e)? {
+                0 => SurfaceClass::Interior,
+                1 => SurfaceClass::NearSurface,
+                _ => SurfaceClass::FreeSurface,
+            };
+            p.x[i] = r.v().map_err(e)?;
+            p.u[i] = r.v().map_err(e)?;
+            p.rho[i] = r.f().map_err(e)?;
+            p.p[i] = r.f().map_err(e)?;
+            p.m[i] = r.f().map_err(e)?;
+            p.u_visc[i] = r.v().map_err(e)?;
+            p.a_ghost[i] = r.v().map_err(e)?;
+            p.lambda[i] = r.f().map_err(e)?;
+            let mut l = M2::zeros();
+            for k in 0..4 {
+                l[k] = r.f().map_err(e)?;
+            }
+            p.l[i] = l;
+            p.normal[i] = r.v().map_err(e)?;
+            p.grad_rho[i] = r.v().map_err(e)?;
+        }
+    }
+    let x_build: Vec<V2> = (0..h.n).map(|_| r.v()).collect::<Result<_, _>>().map_err(e)?;
+    for b in &mut s.bodies {
+        b.x = r.v().map_err(e)?;
+        b.v = r.v().map_err(e)?;
+        b.a = r.v().map_err(e)?;
+        b.centroid = r.v().map_err(e)?;
+        for k in 0..2 {
+            let f = if k == 0 { &mut b.force } else { &mut b.step_force };
+            f.f = r.v().map_err(e)?;
+            f.f_pressure = r.v().map_err(e)?;
+            f.f_viscous = r.v().map_err(e)?;
+            f.torque = r.f().map_err(e)?;
+            f.power = r.f().map_err(e)?;
+        }
+    }
+    let mut rows = |n: usize, c: usize| -> Result<Vec<Vec<f64>>, CheckpointError> {
+        (0..n).map(|_| (0..c).map(|_| r.f()).collect::<Result<Vec<f64>, String>>().map_err(e)).collect()
+    };
+    let series = rows(h.series_rows, h.series_cols)?;
+    let body_rows = rows(h.body_rows, h.body_cols)?;
+    s.t = h.t;
+    s.step = h.step;
+    s.dt = h.dt;
+    s.dt_stable = h.dt_stable;
+    s.dt_limit = limit_of(&h.dt_limit);
+    s.clamped_shifts = h.clamped_shifts;
+    s.t_stage = h.t_stage;
+    s.build_lists_at(&x_build);
+    s.nl.builds = h.builds;
+    s.update_cut_mask();
+    Ok((case, s, LoopState { next_output: h.next_output, rows: series, body_rows, ke0: h.ke0 }))
+}
