@@ -151,7 +151,7 @@ pub fn run(case: &Case, opts: &Options) -> std::io::Result<Summary> {
 }
 
 /// Colour ranges from the first frame, with floors for a fluid at rest (ρ0 U_ref² for p,
-/// U_ref/L_ref for ω) so colours mean something from the start.
+/// U_ref/L_ref for ω, U_ref/(5Δx) with bodies) so colours mean something from the start.
 fn run_info(case: &Case, s: &Solver, first: &crate::frame::Frame) -> RunInfo {
     let f = &first.fluid;
     let (mut p0, mut p1) = f.pressure.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &p| (a.min(p), b.max(p)));
@@ -160,7 +160,10 @@ fn run_info(case: &Case, s: &Solver, first: &crate::frame::Frame) -> RunInfo {
         p0 = -floor;
         p1 = floor;
     }
-    let wmax = f.vorticity.iter().fold(0.0f32, |m, w| m.max(w.abs())).max((case.fluid.u_ref / case.l_ref()) as f32);
+    // A swimmer starts from rest and sheds vorticity of order U/δ, δ a few Δx: floor the range
+    // there, not at U_ref/L_ref, or the wake is one saturated colour.
+    let w_floor = if case.bodies.is_empty() { case.fluid.u_ref / case.l_ref() } else { case.fluid.u_ref / (5.0 * case.discretisation.dx) };
+    let wmax = f.vorticity.iter().fold(0.0f32, |m, w| m.max(w.abs())).max(w_floor as f32);
     let nf = s.parts.n_fluid;
     let walls = (nf..s.parts.len())
         .filter(|&i| s.parts.kind[i] == crate::particles::Kind::Wall)

@@ -158,8 +158,8 @@ fn plate_run(cut: bool) -> (f64, f64, usize) {
 #[test]
 fn a_thin_plate_keeps_a_pressure_difference_and_lets_no_fluid_through() {
     // 2000 Pa put on the left of a plate 2 Δx thick (the kernel reaches 4 Δx), 0.2 s = 10
-    // acoustic crossings of the channel. Measured: with the cut 1.028 of the difference is
-    // kept (left 2066 Pa, right 10 Pa) and no particle crosses; without it 0.127 (1349 / 1095 Pa).
+    // acoustic crossings of the channel. Measured: with the cut 1.034 of the difference is
+    // kept (left 2068 Pa, right 0 Pa) and no particle crosses; without it 0.127 (1349 / 1095 Pa).
     let (pl, pr, crossed) = plate_run(true);
     let kept = (pl - pr) / 2000.0;
     eprintln!("cut: left {pl:.1} Pa, right {pr:.1} Pa, kept {kept:.3}, crossed {crossed}");
@@ -215,7 +215,7 @@ fn ghost_velocities_and_accelerations_include_the_frame_motion() {
 #[test]
 fn the_fish_accelerates_head_first_from_rest() {
     // fish.toml at its default L/Δx = 25 for four periods. Measured (cycle-mean surge speed,
-    // periods 1–4): 0.071, 0.395, 0.552, 0.594 m/s, head first (+x).
+    // periods 1–4): 0.069, 0.323, 0.485, 0.562 m/s, head first (+x).
     let case = load("cases/fish.toml", &["time.t_end=1.112"]);
     let dir = std::env::temp_dir().join(format!("deltafish-selfprop-{}", std::process::id()));
     let opts = deltafish::run::Options { out_dir: Some(dir.clone()), progress: false, max_steps: None };
@@ -227,7 +227,7 @@ fn the_fish_accelerates_head_first_from_rest() {
     assert_eq!(v.len(), 4);
     assert!(v[0] > 0.0 && v[1] > v[0] && v[2] > v[1], "accelerates head first: {v:?}");
     assert!(fx[0] > 0.0 && fx[1] > 0.0, "thrust while accelerating: {fx:?}");
-    assert!(v[3] > 0.4 && v[3] < 0.8, "period-4 speed {:.3} m/s (measured 0.594)", v[3]);
+    assert!(v[3] > 0.4 && v[3] < 0.8, "period-4 speed {:.3} m/s (measured 0.562)", v[3]);
     let x = s.last("body.fish.x").unwrap();
     assert!(x > 0.74 + 0.3, "the head moved forward to {x:.3} m");
     std::fs::remove_dir_all(&dir).ok();

@@ -1,0 +1,61 @@
+#!/usr/bin/env python3
+"""The fish figures for the README (matplotlib).
+
+usage: plot_fish.py speed OUT.png LABEL=RUN_DIR ...        surge speed against t/T
+       plot_fish.py sweep OUT.png FREE_U LABEL U=RUN_DIR ...  towed thrust against U
+Runs are deltafish output directories with bodies.csv; cycle means over each period T = 0.278 s.
+"""
+import csv, os, sys
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+T = 0.278
+
+def load(d, q):
+    rows = list(csv.reader(open(os.path.join(d, "bodies.csv"))))
+    names = [c.split(" [")[0] for c in rows[0]]
+    data = [list(map(float, r)) for r in rows[1:] if r]
+    body = names[3].split(".")[1]
+    it, idt, ic = names.index("t"), names.index("dt"), names.index(f"body.{body}.{q}")
+    return [r[it] for r in data], [r[ic] for r in data], [r[idt] for r in data]
+
+def cycle_means(t, v, dt, last=3):
+    n = int(t[-1] / T + 1e-6)
+    out = []
+    for k in range(n):
+        sel = [(vi, di) for ti, vi, di in zip(t, v, dt) if k * T < ti <= (k + 1) * T + 1e-9]
+        out.append(sum(a * b for a, b in sel) / sum(b for _, b in sel))
+    return out
+
+mode, png = sys.argv[1], sys.argv[2]
+fig, ax = plt.subplots(figsize=(7, 4))
+if mode == "speed":
+    for arg in sys.argv[3:]:
+        label, d = arg.rsplit("=", 1)
+        t, v, dt = load(d, "vx")
+        line, = ax.plot([x / T for x in t], v, lw=0.6, alpha=0.5)
+        m = cycle_means(t, v, dt)
+        ax.plot([k + 0.5 for k in range(len(m))], m, "o-", color=line.get_color(), label=f"{label}: cycle means")
+    ax.set_xlabel("t / T")
+    ax.set_ylabel("surge speed U (m/s)")
+    ax.set_title("Self-propelled NACA0012 fish from rest (fish.toml)")
+else:
+    free_u, label = float(sys.argv[3]), sys.argv[4]
+    us, fs = [], []
+    for arg in sys.argv[5:]:
+        u, d = arg.split("=", 1)
+        t, f, dt = load(d, "fx")
+        us.append(float(u))
+        fs.append(sum(cycle_means(t, f, dt)[-3:]) / 3)
+    ax.plot(us, fs, "o-", label=f"{label}: towed, mean fx over periods 6–8")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.axvline(free_u, color="C3", ls="--", label=f"free cruising speed {free_u:.3f} m/s")
+    ax.set_xlabel("towing speed U (m/s)")
+    ax.set_ylabel("cycle-mean force on the fish fx (N/m)")
+    ax.set_title("Approach 1 (towed) against Approach 2 (free)")
+ax.grid(alpha=0.3)
+ax.legend(fontsize=8)
+fig.tight_layout()
+fig.savefig(png, dpi=110)
+print("wrote", png)
