@@ -797,8 +797,9 @@ impl Case {
                 return Err(err(&f("name"), format!("{:?}", body.name), "two bodies have this name"));
             }
             names.push(&body.name);
-            if !(body.length.is_finite() && body.length >= 4.0 * dx) {
-                return Err(err(&f("length"), body.length, &format!("must be at least 4 Δx = {} m", 4.0 * dx)));
+            let extent = (d.max[0] - d.min[0]).hypot(d.max[1] - d.min[1]);
+            if !(body.length.is_finite() && body.length >= 4.0 * dx && body.length <= extent) {
+                return Err(err(&f("length"), body.length, &format!("must lie in [4 Δx, the domain's diagonal] = [{}, {extent}] m", 4.0 * dx)));
             }
             match (body.shape, body.thickness) {
                 (Shape::Plate, Some(t)) if t.is_finite() && t >= 0.5 * dx && t <= body.length => {}
