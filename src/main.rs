@@ -23,6 +23,23 @@ struct CaseArgs {
     sets: Vec<String>,
 }
 
+/// Where a run's frames go.
+#[derive(clap::Args, Clone, Default)]
+struct ViewArgs {
+    /// No viewer and no recording: series only.
+    #[arg(long, conflicts_with_all = ["spawn", "connect", "save"])]
+    headless: bool,
+    /// Start a Rerun viewer (`rerun` on PATH, same version) and stream to it.
+    #[arg(long, conflicts_with = "connect")]
+    spawn: bool,
+    /// Stream to a running Rerun viewer (default: Rerun's default address).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "")]
+    connect: Option<String>,
+    /// Record every frame to this .rrd file (default: OUT/recording.rrd whenever not headless).
+    #[arg(long, value_name = "FILE.rrd")]
+    save: Option<PathBuf>,
+}
+
 #[derive(Subcommand)]
 enum Cmd {
     /// Run a case and write series.csv, case.toml and run.json into the output directory.
@@ -32,18 +49,8 @@ enum Cmd {
         /// Output directory (default out/<case name>/).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// No viewer and no recording: series only.
-        #[arg(long, conflicts_with_all = ["spawn", "connect", "save"])]
-        headless: bool,
-        /// Start a Rerun viewer (`rerun` on PATH, same version) and stream to it.
-        #[arg(long, conflicts_with = "connect")]
-        spawn: bool,
-        /// Stream to a running Rerun viewer (default: Rerun's default address).
-        #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "")]
-        connect: Option<String>,
-        /// Record every frame to this .rrd file (default: OUT/recording.rrd whenever not headless).
-        #[arg(long, value_name = "FILE.rrd")]
-        save: Option<PathBuf>,
+        #[command(flatten)]
+        view: ViewArgs,
     },
     /// Go on from a checkpoint (`output.checkpoint_every`), bit for bit as if never stopped.
     Resume {
@@ -58,18 +65,8 @@ enum Cmd {
         /// Output directory (default: the run directory the checkpoint is in).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// No viewer and no recording: series only.
-        #[arg(long, conflicts_with_all = ["spawn", "connect", "save"])]
-        headless: bool,
-        /// Start a Rerun viewer and stream to it.
-        #[arg(long, conflicts_with = "connect")]
-        spawn: bool,
-        /// Stream to a running Rerun viewer.
-        #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "")]
-        connect: Option<String>,
-        /// Record every frame to this .rrd file (default: OUT/recording.rrd whenever not headless).
-        #[arg(long, value_name = "FILE.rrd")]
-        save: Option<PathBuf>,
+        #[command(flatten)]
+        view: ViewArgs,
     },
     /// Run a case and compare it with the reference it declares (exit 0 pass, 1 fail, 2 bad input).
     Check {
@@ -277,12 +274,12 @@ fn main() -> ExitCode {
             }
             ExitCode::SUCCESS
         }
-        Cmd::Run { case, out, headless, spawn, connect, save } => {
+        Cmd::Run { case, out, view } => {
             let case = match load(&case) {
                 Ok(c) => c,
                 Err(e) => return e,
             };
-            let viewing = Viewing { headless, spawn, connect, save };
+            let viewing = Viewing { headless: view.headless, spawn: view.spawn, connect: view.connect, save: view.save };
             match run_case(&case, out_dir(&case, out), &viewing) {
                 Ok(s) if matches!(s.ending, Ending::BlowUp(_)) => ExitCode::from(1),
                 Ok(s) if s.ending == Ending::Interrupted => ExitCode::from(130),
@@ -290,7 +287,7 @@ fn main() -> ExitCode {
                 Err(e) => e,
             }
         }
-        Cmd::Resume { checkpoint, case, sets, out, headless, spawn, connect, save } => {
+        Cmd::Resume { checkpoint, case, sets, out, view } => {
             let expect = match &case {
                 Some(path) => match load(&CaseArgs { case: path.clone(), sets }) {
                     Ok(c) => Some(c),
@@ -310,7 +307,7 @@ fn main() -> ExitCode {
                 checkpoint.parent().and_then(|p| p.parent()).map(PathBuf::from).unwrap_or_else(|| out_dir(&case, None))
             });
             eprintln!("resuming case {} at t = {:e} s, step {} into {}", case.name, solver.t, solver.step, dir.display());
-            let viewing = Viewing { headless, spawn, connect, save };
+            let viewing = Viewing { headless: view.headless, spawn: view.spawn, connect: view.connect, save: view.save };
             match run_case_from(&case, dir, &viewing, Some((solver, lp))) {
                 Ok(s) if matches!(s.ending, Ending::BlowUp(_)) => ExitCode::from(1),
                 Ok(s) if s.ending == Ending::Interrupted => ExitCode::from(130),
