@@ -2,7 +2,7 @@
 """The fish figures for the README (matplotlib).
 
 usage: plot_fish.py speed OUT.png LABEL=RUN_DIR ...        surge speed against t/T
-       plot_fish.py sweep OUT.png FREE_U LABEL U=RUN_DIR ...  towed thrust against U
+       plot_fish.py sweep OUT.png LABEL:FREE_U:U=RUN_DIR,U=RUN_DIR ...  towed thrust against U
 Runs are deltafish output directories with bodies.csv; cycle means over each period T = 0.278 s.
 """
 import csv, os, sys
@@ -41,16 +41,18 @@ if mode == "speed":
     ax.set_ylabel("surge speed U (m/s)")
     ax.set_title("Self-propelled NACA0012 fish from rest (fish.toml)")
 else:
-    free_u, label = float(sys.argv[3]), sys.argv[4]
-    us, fs = [], []
-    for arg in sys.argv[5:]:
-        u, d = arg.split("=", 1)
-        t, f, dt = load(d, "fx")
-        us.append(float(u))
-        fs.append(sum(cycle_means(t, f, dt)[-3:]) / 3)
-    ax.plot(us, fs, "o-", label=f"{label}: towed, mean fx over periods 6–8")
+    for k, group in enumerate(sys.argv[3:]):
+        label, free_u, runs = group.split(":", 2)
+        us, fs = [], []
+        for run in runs.split(","):
+            u, d = run.split("=", 1)
+            t, f, dt = load(d, "fx")
+            us.append(float(u))
+            fs.append(sum(cycle_means(t, f, dt)[-3:]) / 3)
+        c = f"C{k}"
+        ax.plot(us, fs, "o-", color=c, label=f"{label}: towed, mean fx over the last 3 of 8 periods")
+        ax.axvline(float(free_u), color=c, ls="--", label=f"{label}: free cruising speed {float(free_u):.3f} m/s")
     ax.axhline(0, color="k", lw=0.5)
-    ax.axvline(free_u, color="C3", ls="--", label=f"free cruising speed {free_u:.3f} m/s")
     ax.set_xlabel("towing speed U (m/s)")
     ax.set_ylabel("cycle-mean force on the fish fx (N/m)")
     ax.set_title("Approach 1 (towed) against Approach 2 (free)")
