@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
 """README figures for the dam break: surge front against Koshizuka & Oka / Martin & Moyce, and
-P1 against Buchner's first peak. usage: plot_dam_break.py COLUMN_RUN_DIR [TANK_RUN_DIR]"""
+P1 against Buchner's first peak.
+usage: plot_dam_break.py COLUMN_RUN_DIR [TANK_RUN_DIR [COLUMN_2X_DIR TANK_2X_DIR]]
+(the optional pair: the same cases at twice the resolution, drawn beside the default)."""
 import csv, sys
 import matplotlib
 matplotlib.use("Agg")
@@ -29,6 +31,9 @@ s = series(sys.argv[1])
 fig, ax = plt.subplots(figsize=(6.4, 3.8), dpi=110)
 ts = (2 * g / L) ** 0.5
 ax.plot([t * ts for t in s["t"]], [x / L for x in s["front_x"]], label="deltafish (L/Δx = 40)")
+if len(sys.argv) > 4:
+    s2 = series(sys.argv[3])
+    ax.plot([t * ts for t in s2["t"]], [x / L for x in s2["front_x"]], "--", label="deltafish (L/Δx = 80)")
 ko = curve("assets/reference/dam_break_front_koshizuka_oka_1996.csv")
 mm = curve("assets/reference/dam_break_front_martin_moyce_1952.csv")
 ax.plot(*zip(*ko), "o", label="Koshizuka & Oka 1996")
@@ -43,6 +48,9 @@ if len(sys.argv) > 2:
     s = series(sys.argv[2])
     fig, ax = plt.subplots(figsize=(6.4, 3.8), dpi=110)
     ax.plot([t * (g / H) ** 0.5 for t in s["t"]], [p / (1000 * g * H) for p in s["p1"]], lw=0.8, label="deltafish P1 (H/Δx = 50)")
+    if len(sys.argv) > 4:
+        s2 = series(sys.argv[4])
+        ax.plot([t * (g / H) ** 0.5 for t in s2["t"]], [p / (1000 * g * H) for p in s2["p1"]], lw=0.8, alpha=0.8, label="deltafish P1 (H/Δx = 100)")
     ax.plot([2.77], [0.69], "k*", ms=12, label="Buchner 2002: first peak")
     ax.axhspan(0.54, 0.54, color="k", lw=0.5)
     ax.set_xlabel("t √(g/H)"); ax.set_ylabel("p / (ρ0 g H)"); ax.set_xlim(0, 8); ax.set_ylim(-1, 3)
