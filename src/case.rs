@@ -788,6 +788,9 @@ impl Case {
         if self.bodies.len() > 32 {
             return Err(err("bodies", self.bodies.len(), "at most 32 bodies"));
         }
+        if !self.bodies.is_empty() && (d.periodic[0] || d.periodic[1]) {
+            return Err(err("domain.periodic", format!("{:?}", d.periodic), "must be [false, false] in a case with bodies (the thin-body cut and the body masks do not wrap across a periodic side)"));
+        }
         for (b, body) in self.bodies.iter().enumerate() {
             let f = |k: &str| format!("bodies[{b}].{k}");
             if body.name.is_empty() || !body.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
