@@ -114,19 +114,6 @@ impl R<'_> {
     }
 }
 
-fn limit_name(l: DtLimit) -> String {
-    l.name().to_string()
-}
-
-fn limit_of(s: &str) -> DtLimit {
-    match s {
-        "viscous" => DtLimit::Viscous,
-        "force" => DtLimit::Force,
-        "output" => DtLimit::Output,
-        _ => DtLimit::Acoustic,
-    }
-}
-
 /// Write a checkpoint of the solver and the run loop to `path` (via a temporary file, so a
 /// crash while writing never leaves a torn checkpoint).
 pub fn write(path: &Path, case: &Case, s: &Solver, lp: &LoopState) -> std::io::Result<()> {
@@ -144,7 +131,7 @@ pub fn write(path: &Path, case: &Case, s: &Solver, lp: &LoopState) -> std::io::R
         step: s.step,
         dt: s.dt,
         dt_stable: s.dt_stable,
-        dt_limit: limit_name(s.dt_limit),
+        dt_limit: s.dt_limit.name().to_string(),
         clamped_shifts: s.clamped_shifts,
         t_stage: s.t_stage,
         builds: s.nl.builds,
@@ -290,7 +277,7 @@ pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Solver, Lo
     s.step = h.step;
     s.dt = h.dt;
     s.dt_stable = h.dt_stable;
-    s.dt_limit = limit_of(&h.dt_limit);
+    s.dt_limit = DtLimit::from_name(&h.dt_limit).ok_or_else(|| fmt(&format!("unknown time-step limit `{}`", h.dt_limit)))?;
     s.clamped_shifts = h.clamped_shifts;
     s.t_stage = h.t_stage;
     s.build_lists_at(&x_build);

@@ -58,7 +58,7 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
     let bv0: Vec<V2> = s.bodies.iter().map(|b| b.v).collect();
     let (a_max, i_amax) = s.rhs();
     s.body_forces();
-    s.body_accelerations(t0);
+    s.body_accelerations();
     let u_max = max_speed(&u0);
     let p = &s.params;
     let (mut dt, mut limit) = stable_dt(p.cfl, p.h, p.eos.c0, u_max, p.nu, a_max);
@@ -119,7 +119,7 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
             );
             s.rhs();
             s.body_forces();
-            s.body_accelerations(t0 + c);
+            s.body_accelerations();
         }
         let w = b[st] * dt;
         if w != 0.0 {

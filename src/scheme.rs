@@ -53,6 +53,21 @@ pub struct Params {
     pub closed: [[bool; 2]; 2],
 }
 
+/// F_ij and K μ π_ij (Pa) of the momentum equation (eqs. 10–12) between fluid particle i
+/// (pressure p_i, velocity u_i, classed interior or not) and particle j at r_ji = d, |d| = r:
+/// fluid–fluid with the tensile switch, fluid–ghost with the wall form and, for no-slip, u*_g.
+/// `rhs` and `body_forces` share it, so a body feels exactly what its fluid feels.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn momentum_pair_terms(parts: &Particles, nf: usize, k_mu: f64, p_i: f64, u_i: V2, interior: bool, j: usize, d: V2, r: f64) -> (f64, f64) {
+    if j < nf {
+        (momentum::pressure_term(p_i, parts.p[j], interior), k_mu * momentum::pi_ij(parts.u[j] - u_i, d, r * r))
+    } else {
+        let visc = if parts.no_slip[j] { k_mu * momentum::pi_ij(parts.u_visc[j] - u_i, d, r * r) } else { 0.0 };
+        (momentum::wall_pressure_term(p_i, parts.p[j], interior), visc)
+    }
+}
+
 /// The state of a run and the work arrays of the scheme.
 pub struct Solver {
     pub params: Params,
@@ -252,8 +267,7 @@ impl Solver {
                             return;
                         }
                         let gw = d * fw;
-                        let visc = if parts.no_slip[j] { k_mu * momentum::pi_ij(parts.u_visc[j] - ui, d, r * r) } else { 0.0 };
-                        let f_ij = momentum::wall_pressure_term(pi, parts.p[j], interior);
+                        let (f_ij, visc) = momentum_pair_terms(parts, nf, k_mu, pi, ui, interior, j, d, r);
                         let vv = vol[i] * vol[j];
                         // Force on the fluid particle i from ghost j; the body feels minus it.
                         let fp = gw * (f_ij * vv);
@@ -283,11 +297,11 @@ impl Solver {
     }
 
     /// Accelerations of the bodies' free degrees of freedom from their last forces (model.md
-    /// eq. 22: M dV/dt = M f + F); held ones follow the prescribed motion at time t.
-    pub fn body_accelerations(&mut self, t: f64) {
+    /// eq. 22: M dV/dt = M f + F); the held ones were set by `Body::prescribe` when the stage's
+    /// bodies were placed.
+    pub fn body_accelerations(&mut self) {
         let g = self.params.gravity;
         for b in &mut self.bodies {
-            b.prescribe(t);
             for k in 0..2 {
                 if b.free[k] {
                     b.a[k] = g[k] + b.force.f[k] / b.mass;
@@ -394,18 +408,7 @@ impl Solver {
                     let psi = diffusion.psi(rhoi, parts.rho[j], gi, parts.grad_rho[j], d);
                     diff += continuity::diffusion_pair(psi, f, vj);
                 }
-                let visc = if fluid_j {
-                    k_mu * momentum::pi_ij(parts.u[j] - ui, d, r * r)
-                } else if parts.no_slip[j] {
-                    k_mu * momentum::pi_ij(parts.u_visc[j] - ui, d, r * r)
-                } else {
-                    0.0
-                };
-                let f_ij = if fluid_j {
-                    momentum::pressure_term(pi, parts.p[j], interior)
-                } else {
-                    momentum::wall_pressure_term(pi, parts.p[j], interior)
-                };
+                let (f_ij, visc) = momentum_pair_terms(parts, nf, k_mu, pi, ui, interior, j, d, r);
                 acc += momentum::pair(f_ij, visc, gw, vj);
             });
             (-rhoi * div + diff_coef * diff, acc / rhoi + gravity)

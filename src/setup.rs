@@ -73,7 +73,7 @@ pub fn particles_and_bodies(case: &Case) -> (Particles, Vec<Body>) {
     let dx = case.discretisation.dx;
     let mut bodies: Vec<Body> = case.bodies.iter().map(|b| Body::from_cfg(b, case.fluid.rho0, dx, 2.0 * case.discretisation.h_over_dx * dx)).collect();
     let mut parts = Particles::default();
-    let ghosts: Vec<Vec<V2>> = bodies.iter().map(|b| (0..b.mat.len()).map(|k| b.ghost(k, 0.0).0).collect()).collect();
+    let ghosts: Vec<Vec<(V2, V2, V2)>> = bodies.iter().map(|b| (0..b.mat.len()).map(|k| b.ghost(k, 0.0)).collect()).collect();
     // The filled outline (not the side layers, which reach into the fluid beyond a thin part).
     let shapes: Vec<Vec<V2>> = bodies.iter().map(|b| b.shape.iter().map(|&m| b.material_point(m, 0.0).0).collect()).collect();
     for i in 0..fluid.len() {
@@ -95,8 +95,7 @@ pub fn particles_and_bodies(case: &Case) -> (Particles, Vec<Body>) {
     add_walls(case, &mut parts);
     for (b, body) in bodies.iter_mut().enumerate() {
         body.first = parts.len();
-        for (k, &x) in ghosts[b].iter().enumerate() {
-            let (_, u, _) = body.ghost(k, 0.0);
+        for &(x, u, _) in &ghosts[b] {
             parts.push(Kind::Body, x, u, case.fluid.rho0, 0.0, case.fluid.rho0 * dx * dx);
             let i = parts.len() - 1;
             parts.body[i] = b as u16;

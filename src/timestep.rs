@@ -23,6 +23,11 @@ impl DtLimit {
             DtLimit::Output => "output",
         }
     }
+
+    /// The limit of a `name()` (a checkpoint stores it by name).
+    pub fn from_name(name: &str) -> Option<DtLimit> {
+        [DtLimit::Acoustic, DtLimit::Viscous, DtLimit::Force, DtLimit::Output].into_iter().find(|l| l.name() == name)
+    }
 }
 
 /// The three limits, (s).

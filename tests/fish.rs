@@ -172,19 +172,20 @@ fn a_thin_plate_keeps_a_pressure_difference_and_lets_no_fluid_through() {
     assert!(kept0 < kept - 0.1, "the cut should matter: {kept0:.3} without vs {kept:.3} with");
 }
 
-/// Cycle means (s-weighted by Δt) of a bodies.csv column over each period T.
-fn cycle_means(dir: &std::path::Path, column: &str, period: f64) -> Vec<f64> {
+/// The Δt-weighted mean of a bodies.csv column over steps ending in (t0, t1].
+fn window_mean(dir: &std::path::Path, column: &str, t0: f64, t1: f64) -> f64 {
     let (names, rows) = deltafish::series::read(&dir.join("bodies.csv")).unwrap();
-    let (it, idt, ic) = (0, names.iter().position(|n| n == "dt").unwrap(), names.iter().position(|n| n == column).unwrap());
-    let n = (rows.last().unwrap()[it] / period + 1e-6) as usize;
-    (0..n)
-        .map(|k| {
-            let (a, b) = (k as f64 * period, (k + 1) as f64 * period + 1e-9);
-            let sel: Vec<&Vec<f64>> = rows.iter().filter(|r| r[it] > a && r[it] <= b).collect();
-            let w: f64 = sel.iter().map(|r| r[idt]).sum();
-            sel.iter().map(|r| r[ic] * r[idt]).sum::<f64>() / w
-        })
-        .collect()
+    let (idt, ic) = (names.iter().position(|n| n == "dt").unwrap(), names.iter().position(|n| n == column).unwrap());
+    let sel: Vec<&Vec<f64>> = rows.iter().filter(|r| r[0] > t0 && r[0] <= t1).collect();
+    let w: f64 = sel.iter().map(|r| r[idt]).sum();
+    sel.iter().map(|r| r[ic] * r[idt]).sum::<f64>() / w
+}
+
+/// Cycle means of a bodies.csv column over each whole period T of the run.
+fn cycle_means(dir: &std::path::Path, column: &str, period: f64) -> Vec<f64> {
+    let (_, rows) = deltafish::series::read(&dir.join("bodies.csv")).unwrap();
+    let n = (rows.last().unwrap()[0] / period + 1e-6) as usize;
+    (0..n).map(|k| window_mean(dir, column, k as f64 * period, (k + 1) as f64 * period + 1e-9)).collect()
 }
 
 #[test]
@@ -245,13 +246,8 @@ fn a_still_foil_feels_its_buoyancy_and_no_sideways_force() {
     let opts = deltafish::run::Options { out_dir: Some(dir.clone()), progress: false, max_steps: None };
     let s = deltafish::run::run(&case, &opts).unwrap();
     assert_eq!(s.ending, deltafish::run::Ending::Completed);
-    let (names, rows) = deltafish::series::read(&dir.join("bodies.csv")).unwrap();
-    let col = |n: &str| names.iter().position(|c| c == n).unwrap();
-    let (idt, ifx, ify) = (col("dt"), col("body.foil.fx"), col("body.foil.fy"));
-    let sel: Vec<&Vec<f64>> = rows.iter().filter(|r| r[0] > 0.5).collect();
-    let w: f64 = sel.iter().map(|r| r[idt]).sum();
-    let fy = sel.iter().map(|r| r[ify] * r[idt]).sum::<f64>() / w;
-    let fx = sel.iter().map(|r| r[ifx] * r[idt]).sum::<f64>() / w;
+    let fy = window_mean(&dir, "body.foil.fy", 0.5, f64::INFINITY);
+    let fx = window_mean(&dir, "body.foil.fx", 0.5, f64::INFINITY);
     let b = 1000.0 * 9.81 * 0.08221 * 0.37 * 0.37;
     eprintln!("Fy/(ρ0 g A) = {:.4}, Fx/(ρ0 g A) = {:.4}", fy / b, fx / b);
     assert!((fy / b - 1.0).abs() < 0.15, "buoyancy {:.4} of ρ0 g A", fy / b);

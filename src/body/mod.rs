@@ -57,6 +57,9 @@ pub struct Body {
     pub undulation: Option<Undulation>,
     /// φ = heading + π (rad): the rotation from the body frame to the lab.
     pub phi: f64,
+    /// (sin φ, cos φ), fixed with φ at construction: the pair cut turns points into the body
+    /// frame for every tested pair, so the rotation is not recomputed there.
+    rot: (f64, f64),
     /// Free degrees of freedom [x, y].
     pub free: [bool; 2],
     /// Prescribed velocity of the held degrees of freedom (m/s) and its ramp time (s).
@@ -191,6 +194,7 @@ impl Body {
             plate_half,
             undulation,
             phi: c.heading.to_radians() + PI,
+            rot: (c.heading.to_radians() + PI).sin_cos(),
             free: [c.free.contains(&Dof::X), c.free.contains(&Dof::Y)],
             velocity: V2::new(c.velocity[0], c.velocity[1]),
             ramp: c.ramp,
@@ -229,7 +233,7 @@ impl Body {
     /// Rotation body → lab.
     #[inline]
     fn rot(&self) -> (f64, f64) {
-        self.phi.sin_cos()
+        self.rot
     }
 
     /// Lab vector of a body-frame vector.
