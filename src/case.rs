@@ -293,8 +293,8 @@ pub struct Discretisation {
     /// h/Δx (–), default 2 (model.md: support 2h = 4Δx).
     #[serde(default = "d_h_over_dx")]
     pub h_over_dx: f64,
-    /// Verlet skin added to the search radius, as a fraction of h (–), default 0.1 (fastest of
-    /// 0, 0.1, 0.25, 0.5 in `deltafish bench`).
+    /// Verlet skin added to the search radius, as a fraction of h (–), default 0.02 (fastest of
+    /// 0, 0.01, 0.02, 0.05, 0.1, 0.15 in `deltafish bench`, README: Speed).
     #[serde(default = "d_skin")]
     pub skin: f64,
 }
@@ -303,7 +303,7 @@ fn d_h_over_dx() -> f64 {
     2.0
 }
 fn d_skin() -> f64 {
-    0.1
+    0.02
 }
 
 /// The model's named choices and coefficients.

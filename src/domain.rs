@@ -25,26 +25,23 @@ impl Domain {
         self.periodic[0] || self.periodic[1]
     }
 
-    /// Minimum-image form of a separation vector `d` = r_j − r_i.
+    /// Minimum-image form of a separation vector `d` = r_j − r_i (see `MinImage`).
     #[inline(always)]
-    pub fn min_image(&self, mut d: V2) -> V2 {
-        if self.periodic[0] {
-            let l = self.max.x - self.min.x;
-            if d.x > 0.5 * l {
-                d.x -= l;
-            } else if d.x < -0.5 * l {
-                d.x += l;
+    pub fn min_image(&self, d: V2) -> V2 {
+        self.images().apply(d)
+    }
+
+    /// The minimum-image map of this domain, for pair loops (hoists the divisions).
+    #[inline(always)]
+    pub fn images(&self) -> MinImage {
+        let mut m = MinImage { l: [0.0; 2], inv_l: [0.0; 2] };
+        for k in 0..2 {
+            if self.periodic[k] {
+                m.l[k] = self.max[k] - self.min[k];
+                m.inv_l[k] = 1.0 / m.l[k];
             }
         }
-        if self.periodic[1] {
-            let l = self.max.y - self.min.y;
-            if d.y > 0.5 * l {
-                d.y -= l;
-            } else if d.y < -0.5 * l {
-                d.y += l;
-            }
-        }
-        d
+        m
     }
 
     /// Bring a position back into [min, max) along periodic axes.
@@ -68,5 +65,24 @@ impl Domain {
             }
         }
         p
+    }
+}
+
+/// d ↦ d − L·round(d/L) per periodic axis, without branches: rounding by adding and removing
+/// 1.5·2⁵² (exact for |d/L| < 2⁵¹); on open axes L = 1/L = 0 and d is returned unchanged. Only a
+/// separation of about ±L/2 may come out as either image.
+#[derive(Clone, Copy, Debug)]
+pub struct MinImage {
+    l: [f64; 2],
+    inv_l: [f64; 2],
+}
+
+impl MinImage {
+    #[inline(always)]
+    pub fn apply(&self, d: V2) -> V2 {
+        const ROUND: f64 = 6_755_399_441_055_744.0;
+        let nx = (d.x * self.inv_l[0] + ROUND) - ROUND;
+        let ny = (d.y * self.inv_l[1] + ROUND) - ROUND;
+        V2::new(d.x - nx * self.l[0], d.y - ny * self.l[1])
     }
 }

@@ -4,6 +4,7 @@
 //!
 //! W(r, h) = 7/(4πh²) (1 − q/2)⁴ (2q + 1) for q = r/h ≤ 2, else 0. The support radius is 2h.
 
+use crate::terms::block::F4;
 use crate::V2;
 
 /// Wendland C2 kernel for a fixed smoothing length `h` (m).
@@ -13,6 +14,8 @@ pub struct WendlandC2 {
     pub h: f64,
     alpha: f64,
     inv_h: f64,
+    /// 5α/h², the constant of F.
+    c_grad: f64,
     /// Support radius 2h (m), squared.
     pub support2: f64,
 }
@@ -23,6 +26,7 @@ impl WendlandC2 {
             h,
             alpha: 7.0 / (4.0 * std::f64::consts::PI * h * h),
             inv_h: 1.0 / h,
+            c_grad: 5.0 * 7.0 / (4.0 * std::f64::consts::PI * h * h) / (h * h),
             support2: 4.0 * h * h,
         }
     }
@@ -54,6 +58,39 @@ impl WendlandC2 {
         }
         let a = 1.0 - 0.5 * q;
         5.0 * self.alpha * a * a * a * self.inv_h * self.inv_h
+    }
+
+    /// W(r) for the blocked pair loops (1/m²): the same formula without a branch, zero from
+    /// q = 2 on (1 − q/2 clamped at 0), so padding entries beyond the support contribute nothing.
+    #[inline(always)]
+    pub fn w_lane(&self, r: f64) -> f64 {
+        let q = r * self.inv_h;
+        let a = (1.0 - 0.5 * q).max(0.0);
+        let a2 = a * a;
+        self.alpha * a2 * a2 * (2.0 * q + 1.0)
+    }
+
+    /// F(r) for the blocked pair loops (1/m⁴), as `grad_factor` without a branch.
+    #[inline(always)]
+    pub fn grad_factor_lane(&self, r: f64) -> f64 {
+        let a = (1.0 - 0.5 * r * self.inv_h).max(0.0);
+        self.c_grad * a * a * a
+    }
+
+    /// `w_lane` on `LANES` distances at once.
+    #[inline(always)]
+    pub fn w4(&self, r: F4) -> F4 {
+        let q = r * self.inv_h;
+        let a = (F4::splat(1.0) - q * 0.5).max0();
+        let a2 = a * a;
+        a2 * a2 * (q * 2.0 + 1.0) * self.alpha
+    }
+
+    /// `grad_factor_lane` on `LANES` distances at once.
+    #[inline(always)]
+    pub fn grad_factor4(&self, r: F4) -> F4 {
+        let a = (F4::splat(1.0) - r * 0.5 * self.inv_h).max0();
+        a * a * a * self.c_grad
     }
 
     /// ∇_i W_ij = ∂W(|r_i − r_j|)/∂r_i for r_ji = r_j − r_i (1/m³). It points from i to j.

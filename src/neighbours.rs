@@ -1,9 +1,12 @@
 //! Cell-list neighbour search with periodic images and a Verlet skin.
 //!
-//! Particles are binned into square cells no smaller than the search radius (2h + skin); each
-//! particle's neighbours are gathered from the 3×3 block of cells around it (wrapped on periodic
-//! axes, minimum-image separations). Lists are kept while no particle has moved more than half
-//! the skin since they were built, so one build usually serves several integrator stages.
+//! Particles are binned into square cells no smaller than half the search radius (2h + skin);
+//! each particle's candidates are the 5×5 block of cells around it (wrapped on periodic axes,
+//! minimum-image separations only for particles near a periodic side), read as contiguous runs
+//! of positions. Lists are kept while no particle has moved more than half the skin since they
+//! were built. With the default skin of 0.02h that is about one build per integrator stage: the
+//! lists then hold almost only pairs inside the support, which the blocked pair loops
+//! (`terms::block`) gain more from than they lose to the builds (README, Speed).
 //!
 //! Lists are built in fixed chunks of particles and each list is ordered by cell, then by
 //! particle index, so every per-particle sum runs in the same order on any number of threads.
@@ -24,12 +27,23 @@ pub struct Grid {
     periodic: [bool; 2],
     start: Vec<u32>,
     items: Vec<u32>,
+    /// Positions in `items` order (m), so a run of cells reads contiguous memory.
+    xs: Vec<V2>,
+    /// Cells scanned on each side of a particle's cell.
+    reach: usize,
 }
 
 impl Grid {
     /// Bin `x` into cells of side ≥ `radius` covering `domain` (periodic axes) or the particles'
-    /// bounding box (open axes).
+    /// bounding box (open axes); a particle's neighbours lie in the 3×3 cells around it.
     pub fn new(x: &[V2], domain: &Domain, radius: f64) -> Self {
+        Self::with_reach(x, domain, radius, 1)
+    }
+
+    /// Cells of side ≥ `radius`/`reach`, neighbours in the (2 reach + 1)² cells around a particle
+    /// (reach 2: 6.25 r² of candidates instead of 9 r² for reach 1).
+    pub fn with_reach(x: &[V2], domain: &Domain, radius: f64, reach: usize) -> Self {
+        let radius = radius / reach as f64;
         let mut origin = V2::zeros();
         let mut inv_cell = [0.0; 2];
         let mut n = [1usize; 2];
@@ -55,7 +69,7 @@ impl Grid {
                 inv_cell[k] = 1.0 / radius;
             }
         }
-        let mut g = Grid { origin, inv_cell, n, periodic: domain.periodic, start: vec![], items: vec![] };
+        let mut g = Grid { origin, inv_cell, n, periodic: domain.periodic, start: vec![], items: vec![], xs: vec![], reach };
         let ncell = n[0] * n[1];
         let mut count = vec![0u32; ncell + 1];
         let cells: Vec<u32> = x.iter().map(|p| g.cell_index(*p) as u32).collect();
@@ -71,9 +85,40 @@ impl Grid {
             items[fill[c as usize] as usize] = i as u32;
             fill[c as usize] += 1;
         }
+        g.xs = items.iter().map(|&i| x[i as usize]).collect();
         g.start = count;
         g.items = items;
         g
+    }
+
+    /// Whether a particle in cell c may have neighbours across a periodic side (its 3×3 block
+    /// wraps).
+    #[inline]
+    fn wraps(&self, c: [usize; 2]) -> bool {
+        (0..2).any(|k| self.periodic[k] && (c[k] < self.reach || c[k] + self.reach >= self.n[k]))
+    }
+
+    /// Call `f(indices, positions)` for runs of particles covering the 3×3 block of cells around
+    /// cell c: one run per row of the block where its cells are consecutive (no wrap), else one
+    /// per cell.
+    #[inline]
+    fn for_each_run(&self, c: [usize; 2], mut f: impl FnMut(&[u32], &[V2])) {
+        let (mut ax, mut ay) = ([0usize; 5], [0usize; 5]);
+        let nx = self.adjacent(0, c[0], &mut ax);
+        let ny = self.adjacent(1, c[1], &mut ay);
+        let consecutive = ax[..nx].windows(2).all(|w| w[1] == w[0] + 1);
+        for &cy in &ay[..ny] {
+            let row = cy * self.n[0];
+            if consecutive {
+                let (s, e) = (self.start[row + ax[0]] as usize, self.start[row + ax[nx - 1] + 1] as usize);
+                f(&self.items[s..e], &self.xs[s..e]);
+            } else {
+                for &cx in &ax[..nx] {
+                    let (s, e) = (self.start[row + cx] as usize, self.start[row + cx + 1] as usize);
+                    f(&self.items[s..e], &self.xs[s..e]);
+                }
+            }
+        }
     }
 
     #[inline]
@@ -93,11 +138,29 @@ impl Grid {
         c[1] * self.n[0] + c[0]
     }
 
-    /// The distinct cells along axis k adjacent to (and including) cell c, in increasing offset.
-    fn adjacent(&self, k: usize, c: usize, out: &mut [usize; 3]) -> usize {
+    /// Z-order (Morton) index of the cell holding p: cells close in the plane get close
+    /// indices, so particles sorted by it keep a neighbourhood close in memory.
+    #[inline]
+    pub fn morton_index(&self, p: V2) -> u64 {
+        fn spread(v: u64) -> u64 {
+            let mut v = v & 0xffff_ffff;
+            v = (v | (v << 16)) & 0x0000_ffff_0000_ffff;
+            v = (v | (v << 8)) & 0x00ff_00ff_00ff_00ff;
+            v = (v | (v << 4)) & 0x0f0f_0f0f_0f0f_0f0f;
+            v = (v | (v << 2)) & 0x3333_3333_3333_3333;
+            (v | (v << 1)) & 0x5555_5555_5555_5555
+        }
+        let c = self.cell_coords(p);
+        spread(c[0] as u64) | (spread(c[1] as u64) << 1)
+    }
+
+    /// The distinct cells along axis k within `reach` of (and including) cell c, in increasing
+    /// offset.
+    fn adjacent(&self, k: usize, c: usize, out: &mut [usize; 5]) -> usize {
         let n = self.n[k];
+        let r = self.reach as i64;
         let mut m = 0;
-        for off in [-1i64, 0, 1] {
+        for off in -r..=r {
             let mut cc = c as i64 + off;
             if self.periodic[k] {
                 cc = cc.rem_euclid(n as i64);
@@ -112,24 +175,6 @@ impl Grid {
         }
         m
     }
-
-    /// Call `f(j)` for every particle in the cells around `p`.
-    #[inline]
-    pub fn for_each_candidate(&self, p: V2, mut f: impl FnMut(usize)) {
-        let c = self.cell_coords(p);
-        let (mut ax, mut ay) = ([0usize; 3], [0usize; 3]);
-        let nx = self.adjacent(0, c[0], &mut ax);
-        let ny = self.adjacent(1, c[1], &mut ay);
-        for &cy in &ay[..ny] {
-            for &cx in &ax[..nx] {
-                let cell = cy * self.n[0] + cx;
-                let (s, e) = (self.start[cell] as usize, self.start[cell + 1] as usize);
-                for &j in &self.items[s..e] {
-                    f(j as usize);
-                }
-            }
-        }
-    }
 }
 
 /// Neighbour lists of one chunk of particles, compressed row storage.
@@ -137,6 +182,37 @@ impl Grid {
 struct Chunk {
     offsets: Vec<u32>,
     nbrs: Vec<u32>,
+}
+
+/// The neighbour list of one particle (or a run of it), whether it may hold periodic images,
+/// and the particle count of the lists. Made only by `NeighbourList`, so every index in `list`
+/// is below `n` — the pair loops rely on it to read neighbour fields without bounds checks.
+#[derive(Clone, Copy)]
+pub struct Nbrs<'a> {
+    list: &'a [u32],
+    /// The list may hold a neighbour across a periodic side (separations need the minimum image).
+    pub wrap: bool,
+    n: usize,
+}
+
+impl<'a> Nbrs<'a> {
+    /// Neighbour indices.
+    #[inline(always)]
+    pub fn list(&self) -> &'a [u32] {
+        self.list
+    }
+
+    /// Particle count of the lists: every index is below it.
+    #[inline(always)]
+    pub fn particles(&self) -> usize {
+        self.n
+    }
+
+    /// The list in runs of at most `len` entries.
+    #[inline(always)]
+    pub fn runs(self, len: usize) -> impl Iterator<Item = Nbrs<'a>> {
+        self.list.chunks(len).map(move |list| Nbrs { list, wrap: self.wrap, n: self.n })
+    }
 }
 
 /// Verlet neighbour lists for all particles.
@@ -149,6 +225,9 @@ pub struct NeighbourList {
     skin: f64,
     /// How many times the lists were built.
     pub builds: u64,
+    /// Per particle: whether its list may hold a neighbour across a periodic side, so that
+    /// separations need the minimum image (else the plain difference is exact).
+    wraps: Vec<bool>,
 }
 
 impl NeighbourList {
@@ -158,34 +237,70 @@ impl NeighbourList {
         domain: &Domain,
         support: f64,
         skin: f64,
-        accept: &(dyn Fn(usize, usize) -> bool + Sync),
+        accept: &(impl Fn(usize, usize) -> bool + Sync),
     ) -> Self {
+        let mut nl = NeighbourList::default();
+        nl.rebuild(x, domain, support, skin, accept);
+        nl
+    }
+
+    /// Build the lists again in place, reusing their memory (the same lists `build` gives;
+    /// `builds` counts up).
+    pub fn rebuild(
+        &mut self,
+        x: &[V2],
+        domain: &Domain,
+        support: f64,
+        skin: f64,
+        accept: &(impl Fn(usize, usize) -> bool + Sync),
+    ) {
         let radius = support + skin;
-        let grid = Grid::new(x, domain, radius);
+        let grid = Grid::with_reach(x, domain, radius, 2);
         let r2 = radius * radius;
-        let chunks: Vec<Chunk> = (0..x.len().div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|c| {
-                let lo = c * CHUNK;
-                let hi = (lo + CHUNK).min(x.len());
-                let mut ch = Chunk { offsets: Vec::with_capacity(hi - lo + 1), nbrs: Vec::new() };
-                ch.offsets.push(0);
-                for i in lo..hi {
-                    let xi = x[i];
-                    grid.for_each_candidate(xi, |j| {
-                        if j != i && accept(i, j) {
-                            let d = domain.min_image(x[j] - xi);
-                            if d.norm_squared() < r2 {
-                                ch.nbrs.push(j as u32);
-                            }
-                        }
-                    });
-                    ch.offsets.push(ch.nbrs.len() as u32);
-                }
-                ch
-            })
-            .collect();
-        NeighbourList { chunks, x_build: x.to_vec(), radius, skin, builds: 1 }
+        let img = domain.images();
+        self.chunks.resize_with(x.len().div_ceil(CHUNK), Chunk::default);
+        self.chunks.par_iter_mut().enumerate().for_each(|(c, ch)| {
+            let lo = c * CHUNK;
+            let hi = (lo + CHUNK).min(x.len());
+            ch.offsets.clear();
+            ch.nbrs.clear();
+            ch.offsets.push(0);
+            // Candidates of one particle, written unconditionally and kept by advancing the
+            // count (about two thirds of the 3×3 block are rejected, at random: a branch there
+            // mispredicts).
+            let mut buf: Vec<u32> = Vec::new();
+            for i in lo..hi {
+                let xi = x[i];
+                let c = grid.cell_coords(xi);
+                let wrap = grid.wraps(c);
+                let mut n = 0usize;
+                grid.for_each_run(c, |items, xs| {
+                    if buf.len() < n + items.len() {
+                        buf.resize(2 * (n + items.len()), 0);
+                    }
+                    for (&j, &xj) in items.iter().zip(xs) {
+                        let d = if wrap { img.apply(xj - xi) } else { xj - xi };
+                        buf[n] = j;
+                        n += (d.norm_squared() < r2 && j as usize != i) as usize;
+                    }
+                });
+                ch.nbrs.extend(buf[..n].iter().copied().filter(|&j| accept(i, j as usize)));
+                ch.offsets.push(ch.nbrs.len() as u32);
+            }
+        });
+        // Lists that may hold a periodic image: i within radius + skin of a periodic side (it
+        // and its neighbours each move less than skin/2 while the lists are kept).
+        let margin = radius + skin;
+        self.wraps.clear();
+        self.wraps.par_extend(
+            x.par_iter()
+                .map(|p| (0..2).any(|k| domain.periodic[k] && (p[k] - domain.min[k] < margin || domain.max[k] - p[k] < margin))),
+        );
+        self.x_build.clear();
+        self.x_build.extend_from_slice(x);
+        self.radius = radius;
+        self.skin = skin;
+        self.builds += 1;
     }
 
     /// True when some particle moved more than half the skin since the lists were built
@@ -195,9 +310,10 @@ impl NeighbourList {
             return true;
         }
         let lim2 = 0.25 * self.skin * self.skin;
+        let img = domain.images();
         x.par_iter()
             .zip(self.x_build.par_iter())
-            .any(|(a, b)| domain.min_image(a - b).norm_squared() > lim2)
+            .any(|(a, b)| img.apply(a - b).norm_squared() > lim2)
     }
 
     /// The positions the lists were built at (m): with the same particle order they rebuild the
@@ -232,6 +348,23 @@ impl NeighbourList {
             for (k, slot) in o.iter_mut().enumerate() {
                 let nb = &ch.nbrs[ch.offsets[k] as usize..ch.offsets[k + 1] as usize];
                 *slot = f(c * CHUNK + k, nb);
+            }
+        });
+    }
+}
+
+impl NeighbourList {
+    /// `out[i]` = `pass`'s result for particle i, in parallel chunks with one scratch value per
+    /// chunk (the gather blocks of `terms::block`); the result does not depend on the number
+    /// of threads.
+    pub fn par_fill_pass<P: crate::terms::block::PairPass>(&self, out: &mut [P::Out], pass: &P) {
+        out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, o)| {
+            let ch = &self.chunks[c];
+            let mut w = pass.scratch();
+            for (k, slot) in o.iter_mut().enumerate() {
+                let i = c * CHUNK + k;
+                let list = &ch.nbrs[ch.offsets[k] as usize..ch.offsets[k + 1] as usize];
+                *slot = crate::terms::block::run(pass, &mut w, i, Nbrs { list, wrap: self.wraps[i], n: self.x_build.len() });
             }
         });
     }

@@ -15,6 +15,7 @@ use crate::terms::eos::LinearEos;
 use crate::terms::momentum::{self, K_VISCOUS};
 use crate::terms::renormalisation as renorm;
 use crate::terms::shifting::{self, Shifting, Sun2017, SurfaceDetector};
+use crate::terms::block::{self, Block, Ghosts, F4, LANES};
 use crate::terms::{vorticity, wall, PairCtx};
 use crate::body::{Body, BodyForce, Cut};
 use crate::{M2, V2};
@@ -68,6 +69,263 @@ fn momentum_pair_terms(parts: &Particles, nf: usize, k_mu: f64, p_i: f64, u_i: V
     }
 }
 
+/// The fluid neighbours' share of the right-hand side of fluid particle i, one gathered block
+/// (`S` = [V_j, p_j, ρ_j], `V` = [u_j] or [u_j, ⟨∇ρ⟩_j^L] for Antuono's ψ): lane sums of
+/// Σ u_ji·∇_iW_ij V_j (eq. 4), Σ ψ_ij F V_j (eqs. 5–7) and Σ [F_ij + K μ π_ij] ∇_iW_ij V_j
+/// (eqs. 9–12) with F_ij = −(p_j + s_p). The same terms as `continuity::divergence_pair`,
+/// `Diffusion::psi`, `momentum::pair`; `tests` check the two forms agree.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn rhs_fluid_block<const V: usize>(
+    b: &Block<3, V>,
+    kernel: &WendlandC2,
+    ui: V2,
+    rhoi: f64,
+    gi: V2,
+    s_p: f64,
+    k_mu: f64,
+    acc: &mut [F4; 4],
+) {
+    let mut c = 0;
+    while c < b.n {
+        let (dx, dy, r2) = (F4::at(&b.dx, c), F4::at(&b.dy, c), F4::at(&b.r2, c));
+        let (vol, p, rho) = (F4::at(&b.s[0], c), F4::at(&b.s[1], c), F4::at(&b.s[2], c));
+        let f = kernel.grad_factor4(r2.sqrt());
+        let (gx, gy) = (dx * f, dy * f);
+        let (ujx, ujy) = (F4::at(&b.vx[0], c) - ui.x, F4::at(&b.vy[0], c) - ui.y);
+        acc[0] += (ujx * gx + ujy * gy) * vol;
+        let mut psi = (rho - rhoi) * 2.0;
+        if V == 2 {
+            let (gx_j, gy_j) = (F4::at(&b.vx[V - 1], c), F4::at(&b.vy[V - 1], c));
+            psi = psi - ((gx_j + gi.x) * dx + (gy_j + gi.y) * dy);
+        }
+        acc[1] += psi * f * vol;
+        let visc = (ujx * dx + ujy * dy) * k_mu / r2;
+        let m = (visc - (p + s_p)) * vol;
+        acc[2] += gx * m;
+        acc[3] += gy * m;
+        c += LANES;
+    }
+}
+
+/// The right-hand side's pair loop (`Solver::rhs_pairs`).
+struct RhsPass<'a, const V: usize> {
+    ctx: PairCtx<'a>,
+    parts: &'a Particles,
+    vol: &'a [f64],
+    /// K μ (Pa·s).
+    k_mu: f64,
+    /// δ h c0 (m²/s).
+    diff_coef: f64,
+    gravity: V2,
+}
+
+impl<const V: usize> block::PairPass for RhsPass<'_, V> {
+    type Scratch = Box<Block<3, V>>;
+    type Out = (f64, V2);
+
+    fn scratch(&self) -> Self::Scratch {
+        Block::new()
+    }
+
+    #[inline(always)]
+    fn particle(&self, blk: &mut Self::Scratch, i: usize, nb: crate::neighbours::Nbrs) -> (f64, V2) {
+        let (parts, vol, k_mu) = (self.parts, self.vol, self.k_mu);
+        let nf = parts.n_fluid;
+        let (pi, rhoi, ui, gi) = (parts.p[i], parts.rho[i], parts.u[i], parts.grad_rho[i]);
+        // The latest classification (from the last shifting or output pass).
+        let interior = parts.class[i] == SurfaceClass::Interior;
+        // Fluid–fluid F_ij = −(p_j + s_p) (eq. 10: s_p = p_i, or −p_i for an interior particle
+        // in tension).
+        let s_p = if pi >= 0.0 || !interior { pi } else { -pi };
+        let vecs: [&[V2]; V] = std::array::from_fn(|c| if c == 0 { &parts.u[..] } else { &parts.grad_rho[..] });
+        let kernel = self.ctx.kernel;
+        let mut acc = [F4::default(); 4];
+        let (mut gdiv, mut gacc) = (0.0, V2::zeros());
+        for run in block::runs(nb) {
+            block::fill(&self.ctx, i, run, nf, Ghosts::Apart, [vol, &parts.p, &parts.rho], vecs, blk, |j, d, r, f| {
+                // Ghosts: divergence and momentum with the wall form; no δ-diffusion (see
+                // README: ghosts carry the extrapolated, hydrostatically consistent density).
+                let gw = d * f;
+                gdiv += continuity::divergence_pair(parts.u[j] - ui, gw, vol[j]);
+                let (f_ij, visc) = momentum_pair_terms(parts, nf, k_mu, pi, ui, interior, j, d, r);
+                gacc += momentum::pair(f_ij, visc, gw, vol[j]);
+            });
+            rhs_fluid_block(blk, kernel, ui, rhoi, gi, s_p, k_mu, &mut acc);
+        }
+        let div = acc[0].sum() + gdiv;
+        let diff = acc[1].sum();
+        let a = V2::new(acc[2].sum(), acc[3].sum()) + gacc;
+        (-rhoi * div + self.diff_coef * diff, a / rhoi + self.gravity)
+    }
+}
+
+/// The shifting pass's pair loop (`shift_sums`); `V` = 1 gathers u_j for ⟨∇u⟩^L.
+struct ShiftPass<'a, const V: usize> {
+    ctx: PairCtx<'a>,
+    vol: &'a [f64],
+    parts: &'a Particles,
+    vecs: [&'a [V2]; V],
+    sun: Sun2017,
+    /// −(U_max Δt/h)(2h)² (m²).
+    scale: f64,
+}
+
+impl<const V: usize> block::PairPass for ShiftPass<'_, V> {
+    type Scratch = Box<Block<3, V>>;
+    type Out = (M2, f64, V2, M2);
+
+    fn scratch(&self) -> Self::Scratch {
+        Block::new()
+    }
+
+    #[inline(always)]
+    fn particle(&self, blk: &mut Self::Scratch, i: usize, nb: crate::neighbours::Nbrs) -> Self::Out {
+        let p = self.parts;
+        shift_sums(&self.ctx, blk, i, nb, p.n_fluid, [self.vol, &p.m, &p.rho], self.vecs, &self.sun, self.scale)
+    }
+}
+
+/// Normals n = −∇λ/|∇λ| (eq. 18) and the surface class (eq. 15, or Marrone 2010's scan) of
+/// each fluid particle, after λ and L are known.
+struct NormalPass<'a> {
+    ctx: PairCtx<'a>,
+    parts: &'a Particles,
+    vol: &'a [f64],
+    /// h (m).
+    h: f64,
+    detector: SurfaceDetector,
+}
+
+impl block::PairPass for NormalPass<'_> {
+    type Scratch = Box<Block<2, 0>>;
+    type Out = (V2, SurfaceClass);
+
+    fn scratch(&self) -> Self::Scratch {
+        Block::new()
+    }
+
+    #[inline(always)]
+    fn particle(&self, blk: &mut Self::Scratch, i: usize, nb: crate::neighbours::Nbrs) -> Self::Out {
+        let (ctx, parts, vol, h, detector) = (&self.ctx, self.parts, self.vol, self.h, self.detector);
+        let nf = parts.n_fluid;
+        let kernel = ctx.kernel;
+        // ∇λ over the fluid only (eq. 18): ghosts carry no λ of their own.
+        let lam_i = parts.lambda[i];
+        let mut g = [[0.0; LANES]; 2];
+        for run in block::runs(nb) {
+            block::fill(ctx, i, run, nf, Ghosts::Skip, [vol, &parts.lambda[..]], [], blk, |_, _, _, _| {});
+            let b = &**blk;
+            let mut c = 0;
+            while c < b.n {
+                let (dx, dy, r2) = (block::lanes(&b.dx, c), block::lanes(&b.dy, c), block::lanes(&b.r2, c));
+                let (v, lam) = (block::lanes(&b.s[0], c), block::lanes(&b.s[1], c));
+                for l in 0..LANES {
+                    let w = kernel.grad_factor_lane(r2[l].sqrt()) * (lam[l] - lam_i) * v[l];
+                    g[0][l] += dx[l] * w;
+                    g[1][l] += dy[l] * w;
+                }
+                c += LANES;
+            }
+        }
+        let grad = parts.l[i] * V2::new(block::total(&g[0]), block::total(&g[1]));
+        let n = shifting::normal(grad, h);
+        let lam = parts.lambda[i];
+        let class = match detector {
+            SurfaceDetector::Lambda => shifting::classify(lam),
+            SurfaceDetector::Marrone2010 => {
+                if lam < shifting::MARRONE_LAMBDA_FREE {
+                    SurfaceClass::FreeSurface
+                } else if lam > shifting::LAMBDA_INTERIOR {
+                    SurfaceClass::Interior
+                } else {
+                    // Fluid and body ghosts: a wall above the waterline is not fluid, so the
+                    // contact line stays on the free surface, but a submerged body is matter.
+                    let mut rel = Vec::with_capacity(nb.list().len());
+                    ctx.pairs(i, nb.list(), |j, d, _, _| {
+                        if j < nf || parts.kind[j] == crate::particles::Kind::Body {
+                            rel.push(d)
+                        }
+                    });
+                    if shifting::scan_region_occupied(n, h, rel.into_iter()) {
+                        SurfaceClass::NearSurface
+                    } else {
+                        SurfaceClass::FreeSurface
+                    }
+                }
+            }
+        };
+        (n, class)
+    }
+}
+
+/// The pair sums of the shifting pass for fluid particle i, blocked (ghosts in the block, as
+/// in B): (L_i, λ_i) from B_i (eqs. 2–3), the raw Sun 2017 shift `scale` Σ [1 + R (W/W(Δx))ⁿ]
+/// ∇_iW_ij m_j/(ρ_i + ρ_j) (eq. 16; `Sun2017::pair`), and with `V` = 1 (u_j gathered) the
+/// renormalised ⟨∇u⟩^L over the fluid for the Taylor correction; zero with `V` = 0.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn shift_sums<const V: usize>(
+    ctx: &PairCtx,
+    blk: &mut Block<3, V>,
+    i: usize,
+    nb: crate::neighbours::Nbrs,
+    nf: usize,
+    scal: [&[f64]; 3],
+    vecs: [&[V2]; V],
+    sun: &Sun2017,
+    scale: f64,
+) -> (M2, f64, V2, M2) {
+    let kernel = ctx.kernel;
+    let (rhoi, ui) = (scal[2][i], if V == 1 { vecs[0][i] } else { V2::zeros() });
+    let inv_wdx = 1.0 / sun.w_dx;
+    let mut a = [[0.0; LANES]; 9];
+    for run in block::runs(nb) {
+        block::fill(ctx, i, run, nf, Ghosts::InBlock, scal, vecs, blk, |_, _, _, _| {});
+        let b = &*blk;
+        let mut c = 0;
+        while c < b.n {
+            let (dx, dy, r2) = (block::lanes(&b.dx, c), block::lanes(&b.dy, c), block::lanes(&b.r2, c));
+            let (v, m, rho) = (block::lanes(&b.s[0], c), block::lanes(&b.s[1], c), block::lanes(&b.s[2], c));
+            let r: [f64; LANES] = std::array::from_fn(|l| r2[l].sqrt());
+            // (W/W(Δx))ⁿ; n = 4 (the default) by two squarings, the bits of powi(4) without its
+            // library call.
+            let ratio: [f64; LANES] = std::array::from_fn(|l| kernel.w_lane(r[l]) * inv_wdx);
+            let pw: [f64; LANES] = if sun.n == 4 {
+                std::array::from_fn(|l| (ratio[l] * ratio[l]) * (ratio[l] * ratio[l]))
+            } else {
+                std::array::from_fn(|l| ratio[l].powi(sun.n))
+            };
+            for l in 0..LANES {
+                let f = kernel.grad_factor_lane(r[l]);
+                let wv = f * v[l];
+                a[0][l] += dx[l] * dx[l] * wv;
+                a[1][l] += dx[l] * dy[l] * wv;
+                a[2][l] += dy[l] * dy[l] * wv;
+                let k = f * (1.0 + sun.r * pw[l]) * m[l] / (rhoi + rho[l]);
+                a[3][l] += dx[l] * k;
+                a[4][l] += dy[l] * k;
+            }
+            if V == 1 {
+                let (ux, uy, fl) = (block::lanes(&b.vx[0], c), block::lanes(&b.vy[0], c), block::lanes(&b.fluid, c));
+                for l in 0..LANES {
+                    let t = kernel.grad_factor_lane(r2[l].sqrt()) * v[l] * fl[l];
+                    let (ujx, ujy) = (ux[l] - ui.x, uy[l] - ui.y);
+                    a[5][l] += ujx * dx[l] * t;
+                    a[6][l] += ujx * dy[l] * t;
+                    a[7][l] += ujy * dx[l] * t;
+                    a[8][l] += ujy * dy[l] * t;
+                }
+            }
+            c += LANES;
+        }
+    }
+    let t: [f64; 9] = std::array::from_fn(|k| block::total(&a[k]));
+    let (l, lam) = renorm::correction(&M2::new(t[0], t[1], t[1], t[2]));
+    let gu = M2::new(t[5], t[6], t[7], t[8]);
+    (l, lam, V2::new(t[3], t[4]) * scale, gu * l.transpose())
+}
+
 /// The state of a run and the work arrays of the scheme.
 pub struct Solver {
     pub params: Params,
@@ -100,6 +358,23 @@ pub struct Solver {
     pub(crate) cut_mask: Vec<u32>,
     /// Time (s) of the integrator stage the bodies are placed at.
     pub t_stage: f64,
+    /// Work arrays kept between calls (their memory is reused, not reallocated).
+    pub(crate) work: Work,
+}
+
+/// Per-particle outputs of the pair passes and the integrator's stage copies, kept so that
+/// each step reuses their memory (fresh multi-megabyte vectors cost page faults every stage).
+#[derive(Clone, Default)]
+pub(crate) struct Work {
+    rhs: Vec<(f64, V2)>,
+    shift: Vec<(M2, f64, V2, M2)>,
+    normal: Vec<(V2, SurfaceClass)>,
+    pub(crate) x0: Vec<V2>,
+    pub(crate) u0: Vec<V2>,
+    pub(crate) r0: Vec<f64>,
+    pub(crate) acc_x: Vec<V2>,
+    pub(crate) acc_u: Vec<V2>,
+    pub(crate) acc_r: Vec<f64>,
 }
 
 impl Solver {
@@ -130,6 +405,7 @@ impl Solver {
             bodies,
             cut_mask: Vec::new(),
             t_stage: 0.0,
+            work: Work::default(),
         };
         s.place_bodies(0.0);
         s.rebuild_neighbours(true);
@@ -150,8 +426,8 @@ impl Solver {
         let radius = self.params.kernel.support() + self.params.skin;
         if sort && nf > 1 {
             let grid = crate::neighbours::Grid::new(&self.parts.x[..nf], &self.domain, radius);
-            let mut keyed: Vec<(usize, usize)> =
-                (0..nf).map(|i| (grid.cell_index(self.parts.x[i]), i)).collect();
+            let mut keyed: Vec<(u64, usize)> =
+                (0..nf).map(|i| (grid.morton_index(self.parts.x[i]), i)).collect();
             keyed.sort_unstable();
             let perm: Vec<usize> = keyed.into_iter().map(|(_, i)| i).collect();
             if perm.iter().enumerate().any(|(k, &i)| k != i) {
@@ -159,8 +435,9 @@ impl Solver {
                 self.update_cut_mask();
             }
         }
-        let x = self.parts.x.clone();
-        self.build_lists_at(&x);
+        let nf = self.parts.n_fluid;
+        let accept = move |i: usize, j: usize| i < nf || j < nf;
+        self.nl.rebuild(&self.parts.x, &self.domain, self.params.kernel.support(), self.params.skin, &accept);
     }
 
     /// Build the neighbour lists at positions `x` (the current ones, or a checkpoint's build
@@ -169,15 +446,7 @@ impl Solver {
         let nf = self.parts.n_fluid;
         // Fluid particles see everyone; ghosts need only fluid neighbours.
         let accept = move |i: usize, j: usize| i < nf || j < nf;
-        let builds = self.nl.builds;
-        self.nl = NeighbourList::build(
-            x,
-            &self.domain,
-            self.params.kernel.support(),
-            self.params.skin,
-            &accept,
-        );
-        self.nl.builds += builds;
+        self.nl.rebuild(x, &self.domain, self.params.kernel.support(), self.params.skin, &accept);
     }
 
     fn ensure_neighbours(&mut self) {
@@ -380,41 +649,15 @@ impl Solver {
                 self.parts.grad_rho[i] = g;
             }
         }
-        let ctx = self.ctx();
-        let p = &self.params;
-        let parts = &self.parts;
-        let vol = &self.vol;
-        let mu = p.eos.rho0 * p.nu;
-        let k_mu = K_VISCOUS * mu;
-        let diff_coef = p.delta * p.h * p.eos.c0;
-        let diffusion = p.diffusion;
-        let gravity = p.gravity;
-        let mut out = vec![(0.0, V2::zeros()); nf];
-        self.nl.par_fill(&mut out, |i, nb| {
-            let (pi, rhoi, ui, gi) = (parts.p[i], parts.rho[i], parts.u[i], parts.grad_rho[i]);
-            // The latest classification (from the last shifting or output pass).
-            let interior = parts.class[i] == SurfaceClass::Interior;
-            let mut div = 0.0;
-            let mut diff = 0.0;
-            let mut acc = V2::zeros();
-            ctx.pairs(i, nb, |j, d, r, f| {
-                let gw = d * f;
-                let vj = vol[j];
-                let fluid_j = j < nf;
-                div += continuity::divergence_pair(parts.u[j] - ui, gw, vj);
-                // δ-diffusion between fluid particles only (see README: ghosts carry the
-                // extrapolated, hydrostatically consistent density already).
-                if fluid_j {
-                    let psi = diffusion.psi(rhoi, parts.rho[j], gi, parts.grad_rho[j], d);
-                    diff += continuity::diffusion_pair(psi, f, vj);
-                }
-                let (f_ij, visc) = momentum_pair_terms(parts, nf, k_mu, pi, ui, interior, j, d, r);
-                acc += momentum::pair(f_ij, visc, gw, vj);
-            });
-            (-rhoi * div + diff_coef * diff, acc / rhoi + gravity)
-        });
+        let mut out = std::mem::take(&mut self.work.rhs);
+        out.resize(nf, (0.0, V2::zeros()));
+        if self.params.diffusion.needs_gradient() {
+            self.rhs_pairs::<2>(&mut out);
+        } else {
+            self.rhs_pairs::<1>(&mut out);
+        }
         let (mut amax, mut imax) = (0.0f64, 0);
-        for (i, (dr, du)) in out.into_iter().enumerate() {
+        for (i, &(dr, du)) in out.iter().enumerate() {
             self.drho[i] = dr;
             self.du[i] = du;
             let a = du.norm();
@@ -423,7 +666,23 @@ impl Solver {
                 imax = i;
             }
         }
+        self.work.rhs = out;
         (amax, imax)
+    }
+
+    /// The pair sums of `rhs` for every fluid particle: (Dρ/Dt, Du/Dt). `V` = 1 gathers u_j,
+    /// `V` = 2 also ⟨∇ρ⟩_j^L for Antuono's ψ.
+    fn rhs_pairs<const V: usize>(&self, out: &mut [(f64, V2)]) {
+        let p = &self.params;
+        let pass = RhsPass::<V> {
+            ctx: self.ctx(),
+            parts: &self.parts,
+            vol: &self.vol,
+            k_mu: K_VISCOUS * p.eos.rho0 * p.nu,
+            diff_coef: p.delta * p.h * p.eos.c0,
+            gravity: p.gravity,
+        };
+        self.nl.par_fill_pass(out, &pass);
     }
 
     /// λ, L, classes and normals of the fluid at the current positions (for shifting and for
@@ -439,73 +698,34 @@ impl Solver {
             Some(c) => {
                 // B, L, λ and the raw Sun 2017 shift in one pair loop (the shift needs no λ), with
                 // ⟨∇u⟩^L for the optional Taylor correction.
-                let ctx = self.ctx();
-                let (parts, vol) = (&self.parts, &self.vol);
-                let (sun, kernel, correct) = (self.params.sun, self.params.kernel, self.params.shift_correction);
-                let mut out = vec![(M2::identity(), 1.0, V2::zeros(), M2::zeros()); nf];
-                self.nl.par_fill(&mut out, |i, nb| {
-                    let (rhoi, ui) = (parts.rho[i], parts.u[i]);
-                    let mut b = renorm::MomentSum::default();
-                    let mut s = V2::zeros();
-                    let mut gu = M2::zeros();
-                    ctx.pairs(i, nb, |j, d, r, f| {
-                        let gw = d * f;
-                        b.add(d, f * vol[j]);
-                        s += sun.pair(kernel.w(r), gw, parts.m[j], rhoi, parts.rho[j]);
-                        if correct && j < nf {
-                            gu += (parts.u[j] - ui) * (gw * vol[j]).transpose();
-                        }
-                    });
-                    let (l, lam) = renorm::correction(&b.matrix());
-                    (l, lam, -c * (2.0 * h) * (2.0 * h) * s, gu * l.transpose())
-                });
-                for (i, (l, lam, dr, gu)) in out.into_iter().enumerate() {
+                let parts = &self.parts;
+                let mut out = std::mem::take(&mut self.work.shift);
+                out.resize(nf, (M2::identity(), 1.0, V2::zeros(), M2::zeros()));
+                let scale = -c * (2.0 * h) * (2.0 * h);
+                let (ctx, vol, sun) = (self.ctx(), &self.vol[..], self.params.sun);
+                if self.params.shift_correction {
+                    self.nl.par_fill_pass(&mut out, &ShiftPass::<1> { ctx, vol, parts, vecs: [&parts.u[..]], sun, scale });
+                } else {
+                    self.nl.par_fill_pass(&mut out, &ShiftPass::<0> { ctx, vol, parts, vecs: [], sun, scale });
+                }
+                for (i, &(l, lam, dr, gu)) in out.iter().enumerate() {
                     self.parts.l[i] = l;
                     self.parts.lambda[i] = lam;
                     self.shift[i] = dr;
                     self.grad_u[i] = gu;
                 }
+                self.work.shift = out;
             }
         }
-        let ctx = self.ctx();
-        let parts = &self.parts;
-        let vol = &self.vol;
-        let detector = self.params.detector;
-        let mut out = vec![(V2::zeros(), SurfaceClass::Interior); nf];
-        self.nl.par_fill(&mut out, |i, nb| {
-            // ∇λ over the fluid only (eq. 18): ghosts carry no λ of their own.
-            let n = shifting::normal(renorm::gradient_over(&ctx, vol, &parts.lambda, &parts.l[i], i, nb, nf), h);
-            let lam = parts.lambda[i];
-            let class = match detector {
-                SurfaceDetector::Lambda => shifting::classify(lam),
-                SurfaceDetector::Marrone2010 => {
-                    if lam < shifting::MARRONE_LAMBDA_FREE {
-                        SurfaceClass::FreeSurface
-                    } else if lam > shifting::LAMBDA_INTERIOR {
-                        SurfaceClass::Interior
-                    } else {
-                        // Fluid and body ghosts: a wall above the waterline is not fluid, so the
-                        // contact line stays on the free surface, but a submerged body is matter.
-                        let mut rel = Vec::with_capacity(nb.len());
-                        ctx.pairs(i, nb, |j, d, _, _| {
-                            if j < nf || parts.kind[j] == crate::particles::Kind::Body {
-                                rel.push(d)
-                            }
-                        });
-                        if shifting::scan_region_occupied(n, h, rel.into_iter()) {
-                            SurfaceClass::NearSurface
-                        } else {
-                            SurfaceClass::FreeSurface
-                        }
-                    }
-                }
-            };
-            (n, class)
-        });
-        for (i, (n, class)) in out.into_iter().enumerate() {
+        let mut out = std::mem::take(&mut self.work.normal);
+        out.resize(nf, (V2::zeros(), SurfaceClass::Interior));
+        let pass = NormalPass { ctx: self.ctx(), parts: &self.parts, vol: &self.vol, h, detector: self.params.detector };
+        self.nl.par_fill_pass(&mut out, &pass);
+        for (i, &(n, class)) in out.iter().enumerate() {
             self.parts.normal[i] = n;
             self.parts.class[i] = class;
         }
+        self.work.normal = out;
     }
 
     /// Shift the fluid after a step (eqs. 14–18), by class, clamped to `max_shift`.
@@ -551,5 +771,104 @@ impl Solver {
             c[*k as usize] += 1;
         }
         c
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The blocked pair loops against the one-pair-at-a-time form of the same terms (the
+    //! functions of `terms::*` through `PairCtx::pairs`): they differ only in the order of the
+    //! sums.
+    use super::*;
+    use crate::case::Case;
+
+    fn solver(path: &str, sets: &[&str]) -> Solver {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path);
+        crate::run::build(&Case::load(&path, &sets).unwrap())
+    }
+
+    /// Largest |a − b| over all entries, relative to the largest |a|.
+    fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
+        let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
+        a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs())) / scale
+    }
+
+    fn rhs_reference(s: &Solver) -> (Vec<f64>, Vec<f64>) {
+        let (ctx, parts, vol, p) = (s.ctx(), &s.parts, &s.vol, &s.params);
+        let nf = parts.n_fluid;
+        let k_mu = K_VISCOUS * p.eos.rho0 * p.nu;
+        let (mut drho, mut du) = (vec![0.0; nf], vec![0.0; 2 * nf]);
+        for i in 0..nf {
+            let (pi, rhoi, ui, gi) = (parts.p[i], parts.rho[i], parts.u[i], parts.grad_rho[i]);
+            let interior = parts.class[i] == SurfaceClass::Interior;
+            let (mut div, mut diff, mut acc) = (0.0, 0.0, V2::zeros());
+            ctx.pairs(i, s.nl.of(i), |j, d, r, f| {
+                let gw = d * f;
+                div += continuity::divergence_pair(parts.u[j] - ui, gw, vol[j]);
+                if j < nf {
+                    let psi = p.diffusion.psi(rhoi, parts.rho[j], gi, parts.grad_rho[j], d);
+                    diff += continuity::diffusion_pair(psi, f, vol[j]);
+                }
+                let (f_ij, visc) = momentum_pair_terms(parts, nf, k_mu, pi, ui, interior, j, d, r);
+                acc += momentum::pair(f_ij, visc, gw, vol[j]);
+            });
+            drho[i] = -rhoi * div + p.delta * p.h * p.eos.c0 * diff;
+            let a = acc / rhoi + p.gravity;
+            du[2 * i] = a.x;
+            du[2 * i + 1] = a.y;
+        }
+        (drho, du)
+    }
+
+    fn check(path: &str, sets: &[&str]) {
+        let mut s = solver(path, sets);
+        // A few steps so the state is no longer a lattice (and, with bodies, the body moved).
+        for _ in 0..3 {
+            crate::integrator::step(&mut s, f64::INFINITY).unwrap();
+        }
+        s.rhs();
+        let (drho, du) = rhs_reference(&s);
+        let du_b: Vec<f64> = s.du.iter().flat_map(|v| [v.x, v.y]).collect();
+        let (e_rho, e_u) = (rel_diff(&drho, &s.drho), rel_diff(&du, &du_b));
+        // Shifting pass: B, λ, the raw shift and the normals.
+        let u_max = crate::integrator::max_speed(&s.parts.u[..s.parts.n_fluid]);
+        let c = u_max * s.dt / s.params.h;
+        s.surface(Some(c));
+        let (ctx, parts, vol, h) = (s.ctx(), &s.parts, &s.vol, s.params.h);
+        let nf = parts.n_fluid;
+        let (mut lam, mut sh, mut nrm) = (vec![0.0; nf], vec![0.0; 2 * nf], vec![0.0; 2 * nf]);
+        for i in 0..nf {
+            let nb = s.nl.of(i);
+            lam[i] = renorm::correction(&renorm::moment_matrix(&ctx, vol, i, nb)).1;
+            let mut r = V2::zeros();
+            ctx.pairs(i, nb, |j, d, rr, f| r += s.params.sun.pair(s.params.kernel.w(rr), d * f, parts.m[j], parts.rho[i], parts.rho[j]));
+            let r = r * (-c * (2.0 * h) * (2.0 * h));
+            let n = shifting::normal(renorm::gradient_over(&ctx, vol, &parts.lambda, &parts.l[i], i, nb, nf), h);
+            (sh[2 * i], sh[2 * i + 1], nrm[2 * i], nrm[2 * i + 1]) = (r.x, r.y, n.x, n.y);
+        }
+        let sh_b: Vec<f64> = s.shift.iter().flat_map(|v| [v.x, v.y]).collect();
+        let nrm_b: Vec<f64> = parts.normal[..nf].iter().flat_map(|v| [v.x, v.y]).collect();
+        let (e_lam, e_sh, e_n) = (rel_diff(&lam, &parts.lambda[..nf]), rel_diff(&sh, &sh_b), rel_diff(&nrm, &nrm_b));
+        eprintln!("{path}: relative differences dρ/dt {e_rho:.1e}, du/dt {e_u:.1e}, λ {e_lam:.1e}, δr {e_sh:.1e}, n {e_n:.1e}");
+        // Round-off of reordered sums of about 50 terms (measured at most 2.1e-14).
+        for (what, e) in [("drho", e_rho), ("du", e_u), ("lambda", e_lam), ("shift", e_sh), ("normal", e_n)] {
+            assert!(e < 1e-12, "{path}: {what} differs by {e:e}");
+        }
+    }
+
+    #[test]
+    fn blocked_loops_equal_pairwise_taylor_green() {
+        check("cases/taylor_green.toml", &["discretisation.dx=0.04"]);
+    }
+
+    #[test]
+    fn blocked_loops_equal_pairwise_dam_break_with_walls_and_antuono() {
+        check("cases/dam_break.toml", &["discretisation.dx=0.04", "scheme.diffusion=\"antuono\""]);
+    }
+
+    #[test]
+    fn blocked_loops_equal_pairwise_fish_with_cut() {
+        check("cases/fish.toml", &["discretisation.dx=0.0296"]);
     }
 }

@@ -1,6 +1,7 @@
 //! One unit per term of the δ+-SPH model (model.md; Sun et al. 2017, CMAME 315:25). Each
 //! function's doc gives its formula, units and source; `scheme.rs` calls them in order.
 
+pub mod block;
 pub mod continuity;
 pub mod eos;
 pub mod momentum;
@@ -30,13 +31,10 @@ impl PairCtx<'_> {
     pub fn pairs(&self, i: usize, nbrs: &[u32], mut f: impl FnMut(usize, V2, f64, f64)) {
         let xi = self.x[i];
         let s2 = self.kernel.support2;
+        let img = self.domain.images();
         for &j in nbrs {
             let j = j as usize;
-            let d = if self.domain.any_periodic() {
-                self.domain.min_image(self.x[j] - xi)
-            } else {
-                self.x[j] - xi
-            };
+            let d = img.apply(self.x[j] - xi);
             let r2 = d.norm_squared();
             if r2 >= s2 || r2 == 0.0 {
                 continue;
