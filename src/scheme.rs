@@ -186,6 +186,50 @@ impl<const V: usize> block::PairPass for ShiftPass<'_, V> {
     }
 }
 
+/// B_i, (L_i, λ_i) (eqs. 2–3) and the renormalised density gradient ⟨∇ρ⟩^L = L_i Σ_j (ρ_j − ρ_i)
+/// ∇_iW_ij V_j (eq. 8) of each fluid particle, ghosts included (as
+/// `renorm::moment_matrix_and_gradient`).
+struct MomentPass<'a> {
+    ctx: PairCtx<'a>,
+    vol: &'a [f64],
+    rho: &'a [f64],
+}
+
+impl block::PairPass for MomentPass<'_> {
+    type Scratch = Box<Block<2, 0>>;
+    type Out = (M2, f64, V2);
+
+    fn scratch(&self) -> Self::Scratch {
+        Block::new()
+    }
+
+    #[inline(always)]
+    fn particle(&self, blk: &mut Self::Scratch, i: usize, nb: crate::neighbours::Nbrs) -> Self::Out {
+        let kernel = self.ctx.kernel;
+        let rho_i = self.rho[i];
+        let mut a = [F4::default(); 5];
+        for run in block::runs(nb) {
+            block::fill(&self.ctx, i, run, usize::MAX, Ghosts::InBlock, [self.vol, self.rho], [], blk, |_, _, _, _| {});
+            let b = &**blk;
+            let mut c = 0;
+            while c < b.n {
+                let (dx, dy) = (F4::at(&b.dx, c), F4::at(&b.dy, c));
+                let w = kernel.grad_factor4(F4::at(&b.r2, c).sqrt()) * F4::at(&b.s[0], c);
+                a[0] += dx * dx * w;
+                a[1] += dx * dy * w;
+                a[2] += dy * dy * w;
+                let g = (F4::at(&b.s[1], c) - rho_i) * w;
+                a[3] += dx * g;
+                a[4] += dy * g;
+                c += LANES;
+            }
+        }
+        let t = a.map(F4::sum);
+        let (l, lam) = renorm::correction(&M2::new(t[0], t[1], t[1], t[2]));
+        (l, lam, l * V2::new(t[3], t[4]))
+    }
+}
+
 /// Normals n = −∇λ/|∇λ| (eq. 18) and the surface class (eq. 15, or Marrone 2010's scan) of
 /// each fluid particle, after λ and L are known.
 struct NormalPass<'a> {
@@ -367,6 +411,7 @@ pub struct Solver {
 #[derive(Clone, Default)]
 pub(crate) struct Work {
     rhs: Vec<(f64, V2)>,
+    moments: Vec<(M2, f64, V2)>,
     shift: Vec<(M2, f64, V2, M2)>,
     normal: Vec<(V2, SurfaceClass)>,
     pub(crate) x0: Vec<V2>,
@@ -617,14 +662,14 @@ impl Solver {
     /// B, L and λ of the fluid particles (eqs. 2–3); ghosts keep L = I, λ = 1.
     fn renormalise(&mut self) {
         let nf = self.parts.n_fluid;
-        let ctx = self.ctx();
-        let vol = &self.vol;
-        let mut out = vec![(M2::identity(), 1.0); nf];
-        self.nl.par_fill(&mut out, |i, nb| renorm::correction(&renorm::moment_matrix(&ctx, vol, i, nb)));
-        for (i, (l, lam)) in out.into_iter().enumerate() {
+        let mut out = std::mem::take(&mut self.work.moments);
+        out.resize(nf, (M2::identity(), 1.0, V2::zeros()));
+        self.nl.par_fill_pass(&mut out, &MomentPass { ctx: self.ctx(), vol: &self.vol, rho: &self.parts.rho });
+        for (i, &(l, lam, _)) in out.iter().enumerate() {
             self.parts.l[i] = l;
             self.parts.lambda[i] = lam;
         }
+        self.work.moments = out;
     }
 
     /// The right-hand side at the particles' current state: fills `drho`, `du` of the fluid.
@@ -635,19 +680,15 @@ impl Solver {
         let nf = self.parts.n_fluid;
         if self.needs_renormalisation() {
             // B, L, λ and ⟨∇ρ⟩^L in one pair loop (eqs. 2, 3, 8).
-            let ctx = self.ctx();
-            let (vol, rho) = (&self.vol, &self.parts.rho);
-            let mut out = vec![(M2::identity(), 1.0, V2::zeros()); nf];
-            self.nl.par_fill(&mut out, |i, nb| {
-                let (b, g) = renorm::moment_matrix_and_gradient(&ctx, vol, rho, i, nb);
-                let (l, lam) = renorm::correction(&b);
-                (l, lam, l * g)
-            });
-            for (i, (l, lam, g)) in out.into_iter().enumerate() {
+            let mut out = std::mem::take(&mut self.work.moments);
+            out.resize(nf, (M2::identity(), 1.0, V2::zeros()));
+            self.nl.par_fill_pass(&mut out, &MomentPass { ctx: self.ctx(), vol: &self.vol, rho: &self.parts.rho });
+            for (i, &(l, lam, g)) in out.iter().enumerate() {
                 self.parts.l[i] = l;
                 self.parts.lambda[i] = lam;
                 self.parts.grad_rho[i] = g;
             }
+            self.work.moments = out;
         }
         let mut out = std::mem::take(&mut self.work.rhs);
         out.resize(nf, (0.0, V2::zeros()));
@@ -828,6 +869,21 @@ mod tests {
             crate::integrator::step(&mut s, f64::INFINITY).unwrap();
         }
         s.rhs();
+        // Antuono's ⟨∇ρ⟩^L (and λ) from the moment pass.
+        let (ctx, nf) = (s.ctx(), s.parts.n_fluid);
+        let (mut g_ref, mut lam_ref) = (vec![0.0; 2 * nf], vec![0.0; nf]);
+        for i in 0..nf {
+            let (b, g) = renorm::moment_matrix_and_gradient(&ctx, &s.vol, &s.parts.rho, i, s.nl.of(i));
+            let (l, lam) = renorm::correction(&b);
+            let g = l * g;
+            (g_ref[2 * i], g_ref[2 * i + 1], lam_ref[i]) = (g.x, g.y, lam);
+        }
+        let g_b: Vec<f64> = s.parts.grad_rho[..nf].iter().flat_map(|v| [v.x, v.y]).collect();
+        let (e_g, e_lam0) = if s.params.diffusion.needs_gradient() {
+            (rel_diff(&g_ref, &g_b), rel_diff(&lam_ref, &s.parts.lambda[..nf]))
+        } else {
+            (0.0, 0.0)
+        };
         let (drho, du) = rhs_reference(&s);
         let du_b: Vec<f64> = s.du.iter().flat_map(|v| [v.x, v.y]).collect();
         let (e_rho, e_u) = (rel_diff(&drho, &s.drho), rel_diff(&du, &du_b));
@@ -850,9 +906,13 @@ mod tests {
         let sh_b: Vec<f64> = s.shift.iter().flat_map(|v| [v.x, v.y]).collect();
         let nrm_b: Vec<f64> = parts.normal[..nf].iter().flat_map(|v| [v.x, v.y]).collect();
         let (e_lam, e_sh, e_n) = (rel_diff(&lam, &parts.lambda[..nf]), rel_diff(&sh, &sh_b), rel_diff(&nrm, &nrm_b));
-        eprintln!("{path}: relative differences dρ/dt {e_rho:.1e}, du/dt {e_u:.1e}, λ {e_lam:.1e}, δr {e_sh:.1e}, n {e_n:.1e}");
+        // Positions unchanged: the output pass must give the same λ.
+        // The output pass (B, L, λ without the shift).
+        s.surface(None);
+        let lam_out = rel_diff(&lam, &s.parts.lambda[..nf]);
+        eprintln!("{path}: relative differences dρ/dt {e_rho:.1e}, du/dt {e_u:.1e}, ∇ρ {e_g:.1e} (λ {e_lam0:.1e}), λ {e_lam:.1e} / {lam_out:.1e}, δr {e_sh:.1e}, n {e_n:.1e}");
         // Round-off of reordered sums of about 50 terms (measured at most 2.1e-14).
-        for (what, e) in [("drho", e_rho), ("du", e_u), ("lambda", e_lam), ("shift", e_sh), ("normal", e_n)] {
+        for (what, e) in [("drho", e_rho), ("du", e_u), ("grad_rho", e_g), ("lambda (rhs)", e_lam0), ("lambda", e_lam), ("lambda (output)", lam_out), ("shift", e_sh), ("normal", e_n)] {
             assert!(e < 1e-12, "{path}: {what} differs by {e:e}");
         }
     }
