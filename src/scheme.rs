@@ -917,6 +917,23 @@ mod tests {
         }
     }
 
+    /// The AVX2 and the portable builds of the pair loops give the same bits (same IEEE
+    /// operations in the same order). On a CPU without AVX2 both runs take the portable path.
+    #[test]
+    fn avx2_and_portable_builds_agree_bitwise() {
+        use std::sync::atomic::Ordering;
+        let run = |portable: bool| {
+            block::PORTABLE_ONLY.store(portable, Ordering::Relaxed);
+            let mut s = solver("cases/dam_break.toml", &["discretisation.dx=0.04", "scheme.diffusion=\"antuono\""]);
+            for _ in 0..3 {
+                crate::integrator::step(&mut s, f64::INFINITY).unwrap();
+            }
+            block::PORTABLE_ONLY.store(false, Ordering::Relaxed);
+            (s.parts.x.clone(), s.parts.u.clone(), s.parts.rho.clone(), s.parts.lambda.clone())
+        };
+        assert!(run(true) == run(false));
+    }
+
     #[test]
     fn blocked_loops_equal_pairwise_taylor_green() {
         check("cases/taylor_green.toml", &["discretisation.dx=0.04"]);

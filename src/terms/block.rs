@@ -210,13 +210,17 @@ pub trait PairPass: Sync {
     fn particle(&self, w: &mut Self::Scratch, i: usize, nb: Nbrs) -> Self::Out;
 }
 
+/// Run every pass with the portable (SSE2) build even on an AVX2 CPU: for the test that the two
+/// builds give the same bits.
+pub(crate) static PORTABLE_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 /// One particle of `pass`, built for AVX2 where the CPU has it. The arithmetic is the same IEEE
 /// operations either way (no fused multiply-add is formed), so the results are bitwise equal.
 #[inline(always)]
 pub fn run<P: PairPass>(pass: &P, w: &mut P::Scratch, i: usize, nb: Nbrs) -> P::Out {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if !PORTABLE_ONLY.load(std::sync::atomic::Ordering::Relaxed) && std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked just above).
             return unsafe { particle_avx2(pass, w, i, nb) };
         }
