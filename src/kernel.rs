@@ -60,24 +60,9 @@ impl WendlandC2 {
         5.0 * self.alpha * a * a * a * self.inv_h * self.inv_h
     }
 
-    /// W(r) for the blocked pair loops (1/m²): the same formula without a branch, zero from
-    /// q = 2 on (1 − q/2 clamped at 0), so padding entries beyond the support contribute nothing.
-    #[inline(always)]
-    pub fn w_lane(&self, r: f64) -> f64 {
-        let q = r * self.inv_h;
-        let a = (1.0 - 0.5 * q).max(0.0);
-        let a2 = a * a;
-        self.alpha * a2 * a2 * (2.0 * q + 1.0)
-    }
-
-    /// F(r) for the blocked pair loops (1/m⁴), as `grad_factor` without a branch.
-    #[inline(always)]
-    pub fn grad_factor_lane(&self, r: f64) -> f64 {
-        let a = (1.0 - 0.5 * r * self.inv_h).max(0.0);
-        self.c_grad * a * a * a
-    }
-
-    /// `w_lane` on `LANES` distances at once.
+    /// W(r) on `LANES` distances at once, for the blocked pair loops (1/m²): the same formula
+    /// without a branch, zero from q = 2 on (1 − q/2 clamped at 0), so padding entries beyond
+    /// the support contribute nothing.
     #[inline(always)]
     pub fn w4(&self, r: F4) -> F4 {
         let q = r * self.inv_h;
@@ -86,7 +71,7 @@ impl WendlandC2 {
         a2 * a2 * (q * 2.0 + 1.0) * self.alpha
     }
 
-    /// `grad_factor_lane` on `LANES` distances at once.
+    /// F(r) on `LANES` distances at once (1/m⁴), as `grad_factor` without a branch.
     #[inline(always)]
     pub fn grad_factor4(&self, r: F4) -> F4 {
         let a = (F4::splat(1.0) - r * 0.5 * self.inv_h).max0();

@@ -351,9 +351,7 @@ impl NeighbourList {
             }
         });
     }
-}
 
-impl NeighbourList {
     /// `out[i]` = `pass`'s result for particle i, in parallel chunks with one scratch value per
     /// chunk (the gather blocks of `terms::block`); the result does not depend on the number
     /// of threads.

@@ -256,23 +256,19 @@ impl block::PairPass for NormalPass<'_> {
         let kernel = ctx.kernel;
         // ∇λ over the fluid only (eq. 18): ghosts carry no λ of their own.
         let lam_i = parts.lambda[i];
-        let mut g = [[0.0; LANES]; 2];
+        let mut g = [F4::default(); 2];
         for run in block::runs(nb) {
             block::fill(ctx, i, run, nf, Ghosts::Skip, [vol, &parts.lambda[..]], [], blk, |_, _, _, _| {});
             let b = &**blk;
             let mut c = 0;
             while c < b.n {
-                let (dx, dy, r2) = (block::lanes(&b.dx, c), block::lanes(&b.dy, c), block::lanes(&b.r2, c));
-                let (v, lam) = (block::lanes(&b.s[0], c), block::lanes(&b.s[1], c));
-                for l in 0..LANES {
-                    let w = kernel.grad_factor_lane(r2[l].sqrt()) * (lam[l] - lam_i) * v[l];
-                    g[0][l] += dx[l] * w;
-                    g[1][l] += dy[l] * w;
-                }
+                let w = kernel.grad_factor4(F4::at(&b.r2, c).sqrt()) * (F4::at(&b.s[1], c) - lam_i) * F4::at(&b.s[0], c);
+                g[0] += F4::at(&b.dx, c) * w;
+                g[1] += F4::at(&b.dy, c) * w;
                 c += LANES;
             }
         }
-        let grad = parts.l[i] * V2::new(block::total(&g[0]), block::total(&g[1]));
+        let grad = parts.l[i] * V2::new(g[0].sum(), g[1].sum());
         let n = shifting::normal(grad, h);
         let lam = parts.lambda[i];
         let class = match detector {
@@ -323,48 +319,39 @@ fn shift_sums<const V: usize>(
     let kernel = ctx.kernel;
     let (rhoi, ui) = (scal[2][i], if V == 1 { vecs[0][i] } else { V2::zeros() });
     let inv_wdx = 1.0 / sun.w_dx;
-    let mut a = [[0.0; LANES]; 9];
+    let mut a = [F4::default(); 9];
     for run in block::runs(nb) {
         block::fill(ctx, i, run, nf, Ghosts::InBlock, scal, vecs, blk, |_, _, _, _| {});
         let b = &*blk;
         let mut c = 0;
         while c < b.n {
-            let (dx, dy, r2) = (block::lanes(&b.dx, c), block::lanes(&b.dy, c), block::lanes(&b.r2, c));
-            let (v, m, rho) = (block::lanes(&b.s[0], c), block::lanes(&b.s[1], c), block::lanes(&b.s[2], c));
-            let r: [f64; LANES] = std::array::from_fn(|l| r2[l].sqrt());
+            let (dx, dy) = (F4::at(&b.dx, c), F4::at(&b.dy, c));
+            let (v, m, rho) = (F4::at(&b.s[0], c), F4::at(&b.s[1], c), F4::at(&b.s[2], c));
+            let r = F4::at(&b.r2, c).sqrt();
+            let f = kernel.grad_factor4(r);
+            let wv = f * v;
+            a[0] += dx * dx * wv;
+            a[1] += dx * dy * wv;
+            a[2] += dy * dy * wv;
             // (W/W(Δx))ⁿ; n = 4 (the default) by two squarings, the bits of powi(4) without its
             // library call.
-            let ratio: [f64; LANES] = std::array::from_fn(|l| kernel.w_lane(r[l]) * inv_wdx);
-            let pw: [f64; LANES] = if sun.n == 4 {
-                std::array::from_fn(|l| (ratio[l] * ratio[l]) * (ratio[l] * ratio[l]))
-            } else {
-                std::array::from_fn(|l| ratio[l].powi(sun.n))
-            };
-            for l in 0..LANES {
-                let f = kernel.grad_factor_lane(r[l]);
-                let wv = f * v[l];
-                a[0][l] += dx[l] * dx[l] * wv;
-                a[1][l] += dx[l] * dy[l] * wv;
-                a[2][l] += dy[l] * dy[l] * wv;
-                let k = f * (1.0 + sun.r * pw[l]) * m[l] / (rhoi + rho[l]);
-                a[3][l] += dx[l] * k;
-                a[4][l] += dy[l] * k;
-            }
+            let ratio = kernel.w4(r) * inv_wdx;
+            let pw = if sun.n == 4 { (ratio * ratio) * (ratio * ratio) } else { F4(ratio.0.map(|x| x.powi(sun.n))) };
+            let k = f * (pw * sun.r + 1.0) * m / (rho + rhoi);
+            a[3] += dx * k;
+            a[4] += dy * k;
             if V == 1 {
-                let (ux, uy, fl) = (block::lanes(&b.vx[0], c), block::lanes(&b.vy[0], c), block::lanes(&b.fluid, c));
-                for l in 0..LANES {
-                    let t = kernel.grad_factor_lane(r2[l].sqrt()) * v[l] * fl[l];
-                    let (ujx, ujy) = (ux[l] - ui.x, uy[l] - ui.y);
-                    a[5][l] += ujx * dx[l] * t;
-                    a[6][l] += ujx * dy[l] * t;
-                    a[7][l] += ujy * dx[l] * t;
-                    a[8][l] += ujy * dy[l] * t;
-                }
+                let t = wv * F4::at(&b.fluid, c);
+                let (ujx, ujy) = (F4::at(&b.vx[0], c) - ui.x, F4::at(&b.vy[0], c) - ui.y);
+                a[5] += ujx * dx * t;
+                a[6] += ujx * dy * t;
+                a[7] += ujy * dx * t;
+                a[8] += ujy * dy * t;
             }
             c += LANES;
         }
     }
-    let t: [f64; 9] = std::array::from_fn(|k| block::total(&a[k]));
+    let t = a.map(F4::sum);
     let (l, lam) = renorm::correction(&M2::new(t[0], t[1], t[1], t[2]));
     let gu = M2::new(t[5], t[6], t[7], t[8]);
     (l, lam, V2::new(t[3], t[4]) * scale, gu * l.transpose())

@@ -222,3 +222,23 @@ fn shifting_rescues_the_perfect_lattice() {
     assert!(plus >= 0.75, "δ+-SPH KE/KE_exact = {plus}");
     assert!(plain < 0.5, "δ-SPH KE/KE_exact = {plain}");
 }
+
+#[test]
+fn lane_kernels_equal_the_scalar_ones_and_vanish_beyond_the_support() {
+    use deltafish::terms::block::F4;
+    let k = WendlandC2::new(0.02);
+    let (mut ew, mut ef) = (0.0f64, 0.0f64);
+    for n in 0..300 {
+        let r = n as f64 * 2.5 * k.h / 299.0;
+        let (w, f) = (k.w4(F4::splat(r)).0[0], k.grad_factor4(F4::splat(r)).0[0]);
+        ew = ew.max((w - k.w(r)).abs() / k.w(0.0));
+        ef = ef.max((f - k.grad_factor(r)).abs() / k.grad_factor(0.0));
+        // Same formula, products in another order: measured at most 2.1e-16 of W(0), F(0).
+        assert!((w - k.w(r)).abs() <= 1e-14 * k.w(0.0), "W at r = {r}: {w} vs {}", k.w(r));
+        assert!((f - k.grad_factor(r)).abs() <= 1e-14 * k.grad_factor(0.0), "F at r = {r}: {f} vs {}", k.grad_factor(r));
+        if r >= 2.0 * k.h {
+            assert_eq!((w, f), (0.0, 0.0));
+        }
+    }
+    eprintln!("largest differences relative to W(0), F(0): {ew:.1e}, {ef:.1e}");
+}
