@@ -21,10 +21,6 @@ impl Domain {
         self.max - self.min
     }
 
-    pub fn any_periodic(&self) -> bool {
-        self.periodic[0] || self.periodic[1]
-    }
-
     /// Minimum-image form of a separation vector `d` = r_j − r_i (see `MinImage`).
     #[inline(always)]
     pub fn min_image(&self, d: V2) -> V2 {

@@ -47,10 +47,7 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
     let nf = s.parts.n_fluid;
     let (a, b) = tableau(s.params.integrator);
     // The stage copies reuse the solver's work arrays (handed back at the end of the step).
-    let mut work = std::mem::take(&mut s.work);
-    let (mut x0, mut u0, mut r0) = (std::mem::take(&mut work.x0), std::mem::take(&mut work.u0), std::mem::take(&mut work.r0));
-    let (mut acc_x, mut acc_u, mut acc_r) =
-        (std::mem::take(&mut work.acc_x), std::mem::take(&mut work.acc_u), std::mem::take(&mut work.acc_r));
+    let crate::scheme::StageCopies { mut x0, mut u0, mut r0, mut acc_x, mut acc_u, mut acc_r } = std::mem::take(&mut s.work.stage);
     for (v, from) in [(&mut x0, &s.parts.x[..nf]), (&mut u0, &s.parts.u[..nf]), (&mut acc_x, &s.parts.x[..nf]), (&mut acc_u, &s.parts.u[..nf])] {
         v.clear();
         v.extend_from_slice(from);
@@ -59,7 +56,6 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
         v.clear();
         v.extend_from_slice(&s.parts.rho[..nf]);
     }
-    s.work = work;
 
     // Bodies: frame state (X, V) integrated with the same tableau from the forces of each stage
     // (model.md eqs. 22–23, the paper's parallel staggered coupling); ghosts are placed at each
@@ -148,7 +144,7 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
     }
     s.parts.u[..nf].copy_from_slice(&acc_u);
     s.parts.rho[..nf].copy_from_slice(&acc_r);
-    (s.work.x0, s.work.u0, s.work.r0, s.work.acc_x, s.work.acc_u, s.work.acc_r) = (x0, u0, r0, acc_x, acc_u, acc_r);
+    s.work.stage = crate::scheme::StageCopies { x0, u0, r0, acc_x, acc_u, acc_r };
     s.t += dt;
     s.step += 1;
     for (k, b) in s.bodies.iter_mut().enumerate() {

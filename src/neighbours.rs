@@ -34,15 +34,22 @@ pub struct Grid {
 }
 
 impl Grid {
-    /// Bin `x` into cells of side ≥ `radius` covering `domain` (periodic axes) or the particles'
-    /// bounding box (open axes); a particle's neighbours lie in the 3×3 cells around it.
-    pub fn new(x: &[V2], domain: &Domain, radius: f64) -> Self {
-        Self::with_reach(x, domain, radius, 1)
+    /// The cells (side ≥ `radius`) covering `domain` (periodic axes) or the particles' bounding
+    /// box (open axes), with nothing binned: enough for `cell_index` and `morton_index`.
+    pub fn layout(x: &[V2], domain: &Domain, radius: f64) -> Self {
+        Self::cells(x, domain, radius, 1)
     }
 
-    /// Cells of side ≥ `radius`/`reach`, neighbours in the (2 reach + 1)² cells around a particle
-    /// (reach 2: 6.25 r² of candidates instead of 9 r² for reach 1).
+    /// Bin `x` into cells of side ≥ `radius`/`reach`; a particle's neighbours within `radius`
+    /// lie in the (2 reach + 1)² cells around it (reach 2: 6.25 r² of candidates instead of 9 r²
+    /// for reach 1).
     pub fn with_reach(x: &[V2], domain: &Domain, radius: f64, reach: usize) -> Self {
+        let mut g = Self::cells(x, domain, radius, reach);
+        g.bin(x);
+        g
+    }
+
+    fn cells(x: &[V2], domain: &Domain, radius: f64, reach: usize) -> Self {
         let radius = radius / reach as f64;
         let mut origin = V2::zeros();
         let mut inv_cell = [0.0; 2];
@@ -69,10 +76,14 @@ impl Grid {
                 inv_cell[k] = 1.0 / radius;
             }
         }
-        let mut g = Grid { origin, inv_cell, n, periodic: domain.periodic, start: vec![], items: vec![], xs: vec![], reach };
-        let ncell = n[0] * n[1];
+        Grid { origin, inv_cell, n, periodic: domain.periodic, start: vec![], items: vec![], xs: vec![], reach }
+    }
+
+    /// Counting sort of `x` into the cells.
+    fn bin(&mut self, x: &[V2]) {
+        let ncell = self.n[0] * self.n[1];
         let mut count = vec![0u32; ncell + 1];
-        let cells: Vec<u32> = x.iter().map(|p| g.cell_index(*p) as u32).collect();
+        let cells: Vec<u32> = x.iter().map(|p| self.cell_index(*p) as u32).collect();
         for &c in &cells {
             count[c as usize + 1] += 1;
         }
@@ -85,20 +96,19 @@ impl Grid {
             items[fill[c as usize] as usize] = i as u32;
             fill[c as usize] += 1;
         }
-        g.xs = items.iter().map(|&i| x[i as usize]).collect();
-        g.start = count;
-        g.items = items;
-        g
+        self.xs = items.iter().map(|&i| x[i as usize]).collect();
+        self.start = count;
+        self.items = items;
     }
 
-    /// Whether a particle in cell c may have neighbours across a periodic side (its 3×3 block
-    /// wraps).
+    /// Whether a particle in cell c may have neighbours across a periodic side (its block of
+    /// cells wraps).
     #[inline]
     fn wraps(&self, c: [usize; 2]) -> bool {
         (0..2).any(|k| self.periodic[k] && (c[k] < self.reach || c[k] + self.reach >= self.n[k]))
     }
 
-    /// Call `f(indices, positions)` for runs of particles covering the 3×3 block of cells around
+    /// Call `f(indices, positions)` for runs of particles covering the (2 reach + 1)² cells around
     /// cell c: one run per row of the block where its cells are consecutive (no wrap), else one
     /// per cell.
     #[inline]

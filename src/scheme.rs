@@ -160,7 +160,7 @@ impl<const V: usize> block::PairPass for RhsPass<'_, V> {
     }
 }
 
-/// The shifting pass's pair loop (`shift_sums`); `V` = 1 gathers u_j for ⟨∇u⟩^L.
+/// The shifting pass's pair loop; `V` = 1 gathers u_j for ⟨∇u⟩^L.
 struct ShiftPass<'a, const V: usize> {
     ctx: PairCtx<'a>,
     vol: &'a [f64],
@@ -179,10 +179,51 @@ impl<const V: usize> block::PairPass for ShiftPass<'_, V> {
         Block::new()
     }
 
+    /// (L_i, λ_i) from B_i (eqs. 2–3, ghosts in the block as in B), the raw Sun 2017 shift
+    /// `scale` Σ [1 + R (W/W(Δx))ⁿ] ∇_iW_ij m_j/(ρ_i + ρ_j) (eq. 16; `Sun2017::pair`), and with
+    /// `V` = 1 (u_j gathered) the renormalised ⟨∇u⟩^L over the fluid for the Taylor correction;
+    /// zero with `V` = 0.
     #[inline(always)]
     fn particle(&self, blk: &mut Self::Scratch, i: usize, nb: crate::neighbours::Nbrs) -> Self::Out {
-        let p = self.parts;
-        shift_sums(&self.ctx, blk, i, nb, p.n_fluid, [self.vol, &p.m, &p.rho], self.vecs, &self.sun, self.scale)
+        let (ctx, p, vecs, sun, kernel) = (&self.ctx, self.parts, self.vecs, &self.sun, self.ctx.kernel);
+        let (rhoi, ui) = (p.rho[i], p.u[i]);
+        let inv_wdx = 1.0 / sun.w_dx;
+        let mut a = [F4::default(); 9];
+        for run in block::runs(nb) {
+            block::fill(ctx, i, run, p.n_fluid, Ghosts::InBlock, [self.vol, &p.m, &p.rho], vecs, blk, |_, _, _, _| {});
+            let b = &**blk;
+            let mut c = 0;
+            while c < b.n {
+                let (dx, dy) = (F4::at(&b.dx, c), F4::at(&b.dy, c));
+                let (v, m, rho) = (F4::at(&b.s[0], c), F4::at(&b.s[1], c), F4::at(&b.s[2], c));
+                let r = F4::at(&b.r2, c).sqrt();
+                let f = kernel.grad_factor4(r);
+                let wv = f * v;
+                a[0] += dx * dx * wv;
+                a[1] += dx * dy * wv;
+                a[2] += dy * dy * wv;
+                // (W/W(Δx))ⁿ; n = 4 (the default) by two squarings, the bits of powi(4) without its
+                // library call.
+                let ratio = kernel.w4(r) * inv_wdx;
+                let pw = if sun.n == 4 { (ratio * ratio) * (ratio * ratio) } else { F4(ratio.0.map(|x| x.powi(sun.n))) };
+                let k = f * (pw * sun.r + 1.0) * m / (rho + rhoi);
+                a[3] += dx * k;
+                a[4] += dy * k;
+                if V == 1 {
+                    let t = wv * F4::at(&b.fluid, c);
+                    let (ujx, ujy) = (F4::at(&b.vx[0], c) - ui.x, F4::at(&b.vy[0], c) - ui.y);
+                    a[5] += ujx * dx * t;
+                    a[6] += ujx * dy * t;
+                    a[7] += ujy * dx * t;
+                    a[8] += ujy * dy * t;
+                }
+                c += LANES;
+            }
+        }
+        let t = a.map(F4::sum);
+        let (l, lam) = renorm::correction(&M2::new(t[0], t[1], t[1], t[2]));
+        let gu = M2::new(t[5], t[6], t[7], t[8]);
+        (l, lam, V2::new(t[3], t[4]) * self.scale, gu * l.transpose())
     }
 }
 
@@ -193,6 +234,7 @@ struct MomentPass<'a> {
     ctx: PairCtx<'a>,
     vol: &'a [f64],
     rho: &'a [f64],
+    nf: usize,
 }
 
 impl block::PairPass for MomentPass<'_> {
@@ -209,7 +251,7 @@ impl block::PairPass for MomentPass<'_> {
         let rho_i = self.rho[i];
         let mut a = [F4::default(); 5];
         for run in block::runs(nb) {
-            block::fill(&self.ctx, i, run, usize::MAX, Ghosts::InBlock, [self.vol, self.rho], [], blk, |_, _, _, _| {});
+            block::fill(&self.ctx, i, run, self.nf, Ghosts::InBlock, [self.vol, self.rho], [], blk, |_, _, _, _| {});
             let b = &**blk;
             let mut c = 0;
             while c < b.n {
@@ -299,64 +341,6 @@ impl block::PairPass for NormalPass<'_> {
     }
 }
 
-/// The pair sums of the shifting pass for fluid particle i, blocked (ghosts in the block, as
-/// in B): (L_i, λ_i) from B_i (eqs. 2–3), the raw Sun 2017 shift `scale` Σ [1 + R (W/W(Δx))ⁿ]
-/// ∇_iW_ij m_j/(ρ_i + ρ_j) (eq. 16; `Sun2017::pair`), and with `V` = 1 (u_j gathered) the
-/// renormalised ⟨∇u⟩^L over the fluid for the Taylor correction; zero with `V` = 0.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn shift_sums<const V: usize>(
-    ctx: &PairCtx,
-    blk: &mut Block<3, V>,
-    i: usize,
-    nb: crate::neighbours::Nbrs,
-    nf: usize,
-    scal: [&[f64]; 3],
-    vecs: [&[V2]; V],
-    sun: &Sun2017,
-    scale: f64,
-) -> (M2, f64, V2, M2) {
-    let kernel = ctx.kernel;
-    let (rhoi, ui) = (scal[2][i], if V == 1 { vecs[0][i] } else { V2::zeros() });
-    let inv_wdx = 1.0 / sun.w_dx;
-    let mut a = [F4::default(); 9];
-    for run in block::runs(nb) {
-        block::fill(ctx, i, run, nf, Ghosts::InBlock, scal, vecs, blk, |_, _, _, _| {});
-        let b = &*blk;
-        let mut c = 0;
-        while c < b.n {
-            let (dx, dy) = (F4::at(&b.dx, c), F4::at(&b.dy, c));
-            let (v, m, rho) = (F4::at(&b.s[0], c), F4::at(&b.s[1], c), F4::at(&b.s[2], c));
-            let r = F4::at(&b.r2, c).sqrt();
-            let f = kernel.grad_factor4(r);
-            let wv = f * v;
-            a[0] += dx * dx * wv;
-            a[1] += dx * dy * wv;
-            a[2] += dy * dy * wv;
-            // (W/W(Δx))ⁿ; n = 4 (the default) by two squarings, the bits of powi(4) without its
-            // library call.
-            let ratio = kernel.w4(r) * inv_wdx;
-            let pw = if sun.n == 4 { (ratio * ratio) * (ratio * ratio) } else { F4(ratio.0.map(|x| x.powi(sun.n))) };
-            let k = f * (pw * sun.r + 1.0) * m / (rho + rhoi);
-            a[3] += dx * k;
-            a[4] += dy * k;
-            if V == 1 {
-                let t = wv * F4::at(&b.fluid, c);
-                let (ujx, ujy) = (F4::at(&b.vx[0], c) - ui.x, F4::at(&b.vy[0], c) - ui.y);
-                a[5] += ujx * dx * t;
-                a[6] += ujx * dy * t;
-                a[7] += ujy * dx * t;
-                a[8] += ujy * dy * t;
-            }
-            c += LANES;
-        }
-    }
-    let t = a.map(F4::sum);
-    let (l, lam) = renorm::correction(&M2::new(t[0], t[1], t[1], t[2]));
-    let gu = M2::new(t[5], t[6], t[7], t[8]);
-    (l, lam, V2::new(t[3], t[4]) * scale, gu * l.transpose())
-}
-
 /// The state of a run and the work arrays of the scheme.
 pub struct Solver {
     pub params: Params,
@@ -401,6 +385,13 @@ pub(crate) struct Work {
     moments: Vec<(M2, f64, V2)>,
     shift: Vec<(M2, f64, V2, M2)>,
     normal: Vec<(V2, SurfaceClass)>,
+    pub(crate) stage: StageCopies,
+}
+
+/// The integrator's copies of the fluid state: at the start of the step (`x0`, `u0`, `r0`) and
+/// the running Runge–Kutta sums (`acc_*`).
+#[derive(Clone, Default)]
+pub(crate) struct StageCopies {
     pub(crate) x0: Vec<V2>,
     pub(crate) u0: Vec<V2>,
     pub(crate) r0: Vec<f64>,
@@ -457,7 +448,7 @@ impl Solver {
         let nf = self.parts.n_fluid;
         let radius = self.params.kernel.support() + self.params.skin;
         if sort && nf > 1 {
-            let grid = crate::neighbours::Grid::new(&self.parts.x[..nf], &self.domain, radius);
+            let grid = crate::neighbours::Grid::layout(&self.parts.x[..nf], &self.domain, radius);
             let mut keyed: Vec<(u64, usize)> =
                 (0..nf).map(|i| (grid.morton_index(self.parts.x[i]), i)).collect();
             keyed.sort_unstable();
@@ -467,18 +458,20 @@ impl Solver {
                 self.update_cut_mask();
             }
         }
-        let nf = self.parts.n_fluid;
-        let accept = move |i: usize, j: usize| i < nf || j < nf;
-        self.nl.rebuild(&self.parts.x, &self.domain, self.params.kernel.support(), self.params.skin, &accept);
+        Self::lists_at(&mut self.nl, &self.parts.x, self.parts.n_fluid, &self.domain, &self.params);
     }
 
     /// Build the neighbour lists at positions `x` (the current ones, or a checkpoint's build
     /// positions) without reordering.
     pub fn build_lists_at(&mut self, x: &[V2]) {
-        let nf = self.parts.n_fluid;
+        Self::lists_at(&mut self.nl, x, self.parts.n_fluid, &self.domain, &self.params);
+    }
+
+    /// Rebuild `nl` at positions `x` (fields apart, so `x` may be the particles' own).
+    fn lists_at(nl: &mut NeighbourList, x: &[V2], nf: usize, domain: &Domain, p: &Params) {
         // Fluid particles see everyone; ghosts need only fluid neighbours.
         let accept = move |i: usize, j: usize| i < nf || j < nf;
-        self.nl.rebuild(x, &self.domain, self.params.kernel.support(), self.params.skin, &accept);
+        nl.rebuild(x, domain, p.kernel.support(), p.skin, &accept);
     }
 
     fn ensure_neighbours(&mut self) {
@@ -648,13 +641,21 @@ impl Solver {
 
     /// B, L and λ of the fluid particles (eqs. 2–3); ghosts keep L = I, λ = 1.
     fn renormalise(&mut self) {
+        self.moments(false);
+    }
+
+    /// The moment pass: L and λ of the fluid (eqs. 2–3) and, with `gradient`, ⟨∇ρ⟩^L (eq. 8).
+    fn moments(&mut self, gradient: bool) {
         let nf = self.parts.n_fluid;
         let mut out = std::mem::take(&mut self.work.moments);
         out.resize(nf, (M2::identity(), 1.0, V2::zeros()));
-        self.nl.par_fill_pass(&mut out, &MomentPass { ctx: self.ctx(), vol: &self.vol, rho: &self.parts.rho });
-        for (i, &(l, lam, _)) in out.iter().enumerate() {
+        self.nl.par_fill_pass(&mut out, &MomentPass { ctx: self.ctx(), vol: &self.vol, rho: &self.parts.rho, nf });
+        for (i, &(l, lam, g)) in out.iter().enumerate() {
             self.parts.l[i] = l;
             self.parts.lambda[i] = lam;
+            if gradient {
+                self.parts.grad_rho[i] = g;
+            }
         }
         self.work.moments = out;
     }
@@ -667,15 +668,7 @@ impl Solver {
         let nf = self.parts.n_fluid;
         if self.needs_renormalisation() {
             // B, L, λ and ⟨∇ρ⟩^L in one pair loop (eqs. 2, 3, 8).
-            let mut out = std::mem::take(&mut self.work.moments);
-            out.resize(nf, (M2::identity(), 1.0, V2::zeros()));
-            self.nl.par_fill_pass(&mut out, &MomentPass { ctx: self.ctx(), vol: &self.vol, rho: &self.parts.rho });
-            for (i, &(l, lam, g)) in out.iter().enumerate() {
-                self.parts.l[i] = l;
-                self.parts.lambda[i] = lam;
-                self.parts.grad_rho[i] = g;
-            }
-            self.work.moments = out;
+            self.moments(true);
         }
         let mut out = std::mem::take(&mut self.work.rhs);
         out.resize(nf, (0.0, V2::zeros()));
