@@ -216,7 +216,8 @@ fn ghost_velocities_and_accelerations_include_the_frame_motion() {
 #[test]
 fn the_fish_accelerates_head_first_from_rest() {
     // fish.toml at its default L/Δx = 25 for four periods. Measured (cycle-mean surge speed,
-    // periods 1–4): 0.069, 0.323, 0.485, 0.562 m/s, head first (+x).
+    // periods 1–4): 0.066, 0.280, 0.379, 0.399 m/s, head first (+x). (0.069, 0.323, 0.485,
+    // 0.562 before the ghosts could pull: the body felt no suction.)
     let case = load("cases/fish.toml", &["time.t_end=1.112"]);
     let dir = std::env::temp_dir().join(format!("deltafish-selfprop-{}", std::process::id()));
     let opts = deltafish::run::Options { out_dir: Some(dir.clone()), progress: false, max_steps: None };
@@ -228,7 +229,7 @@ fn the_fish_accelerates_head_first_from_rest() {
     assert_eq!(v.len(), 4);
     assert!(v[0] > 0.0 && v[1] > v[0] && v[2] > v[1], "accelerates head first: {v:?}");
     assert!(fx[0] > 0.0 && fx[1] > 0.0, "thrust while accelerating: {fx:?}");
-    assert!(v[3] > 0.4 && v[3] < 0.8, "period-4 speed {:.3} m/s (measured 0.562)", v[3]);
+    assert!(v[3] > 0.3 && v[3] < 0.6, "period-4 speed {:.3} m/s (measured 0.399)", v[3]);
     let x = s.last("body.fish.x").unwrap();
     assert!(x > 0.74 + 0.3, "the head moved forward to {x:.3} m");
     std::fs::remove_dir_all(&dir).ok();
@@ -237,8 +238,8 @@ fn the_fish_accelerates_head_first_from_rest() {
 #[test]
 fn a_still_foil_feels_its_buoyancy_and_no_sideways_force() {
     // foil_still.toml at L/Δx = 25 (closed tank, so no sloshing rocks the force): the Δt-weighted
-    // mean force over 0.5–1.5 s. Measured: Fy/(ρ0 g A) = 1.123 (1.072 at L/Δx = 50, README),
-    // Fx/(ρ0 g A) = 0.0004. The excess falls with Δx (the fluid settles about 0.13 Δx off the
+    // mean force over 0.5–1.5 s. Measured: Fy/(ρ0 g A) = 1.139 (README has L/Δx = 50 and 100),
+    // Fx/(ρ0 g A) = −0.0021. The excess falls with Δx (with the earlier push-only wall form the fluid settled about 0.13 Δx off the
     // outline, so the displaced area is too big by that strip); issue 5's 3 % is not met at
     // these resolutions, so this guards what the code does: within 15 %, and |Fx| < 1 %.
     let case = load("cases/foil_still.toml", &["discretisation.dx=0.0148"]);

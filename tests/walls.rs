@@ -104,9 +104,11 @@ fn dam_break_classification_at_rest_and_during_the_run() {
         if s.t >= t_out - 1e-12 {
             t_out += 0.005;
         }
-        // No particle centre goes more than 0.05 Δx past a wall face (measured: the contact-line
-        // particle at the left wall touches the face, 4e-5 m = 0.011 Δx past it, at t ≈ 0.05 s).
-        let tol = 0.05 * dx;
+        // No particle goes through a wall (4 Δx of ghosts): no centre more than 0.5 Δx past a
+        // wall face. Measured: the contact-line particle on the left wall, held by its negative
+        // pressure (eq. 10 between fluid and ghosts, `momentum::wall_pressure_term`), is
+        // 0.35 Δx past the face by t = 0.1 s (0.45 Δx by t = 0.27 s); no other particle passes it.
+        let tol = 0.5 * dx;
         for i in 0..s.parts.n_fluid {
             let x = s.parts.x[i];
             assert!(x.x > -tol && x.x < 0.584 + tol && x.y > -tol, "particle {} crossed a wall: {x:?} at t = {}", s.parts.id[i], s.t);
@@ -122,11 +124,11 @@ fn dam_break_classification_at_rest_and_during_the_run() {
 
 #[test]
 fn dam_break_front_against_koshizuka_oka_and_martin_moyce() {
-    // Issue 4 asks for 5 %; measured (L/Δx = 40): 28.5 % (KO) and 20.0 % (MM) largest relative
-    // error, the front running ahead of both experiments from t√(2g/L) ≈ 1 on (README). The toe
-    // is sensitive to round-off: the same model with the sums in other orders gave 27.6 % and
-    // (the blocked SIMD pair loops) 30.2 % against KO. This test holds the measured gap (< 32 %),
-    // so a regression shows; it does not meet the 5 % target.
+    // Issue 4 asks for 5 %; measured (L/Δx = 40): 21.0 % (KO) and 19.6 % (MM) largest relative
+    // error, the front running ahead of both experiments from t√(2g/L) ≈ 1 on (README). With the
+    // earlier wall form that never pulled, an instability at the toe kicked it further ahead
+    // (30.0 % / 20.0 %) and round-off moved the KO figure by ±1.5 %. This test holds the
+    // measured gap (< 24 %), so a regression shows; it does not meet the 5 % target.
     let case = load("cases/dam_break_column.toml", &[]);
     let s = run::run(&case, &Options { out_dir: None, progress: false, max_steps: None }).unwrap();
     assert_eq!(s.ending, run::Ending::Completed);
@@ -134,7 +136,7 @@ fn dam_break_front_against_koshizuka_oka_and_martin_moyce() {
     for o in &outcomes {
         let e = o.value.expect("curve covered");
         eprintln!("front vs {}: {:.3}", o.what, e);
-        assert!(e < 0.32, "{}: {e}", o.what);
+        assert!(e < 0.24, "{}: {e}", o.what);
     }
     // Early on the front is close to Koshizuka & Oka (measured +5.9 % at t√(2g/L) = 0.769).
     let k = s.columns.iter().position(|c| c.name == "front_x").unwrap();

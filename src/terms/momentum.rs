@@ -24,23 +24,22 @@ pub fn pressure_term(p_i: f64, p_j: f64, interior: bool) -> f64 {
     }
 }
 
-/// F_ig between a fluid particle i and a wall or body ghost g (Pa): the sum form with both
-/// pressures clipped at zero, −(max(p_g, 0) + max(p_i, 0)), so a wall pushes but never pulls.
-/// (With |p_i| instead, particles in tension were thrown off the floor: a blow-up at
-/// t = 0.247 s on `dam_break_column`.)
-/// With eq. 10 as is, fluid running up a wall with a slightly negative pressure is drawn into
-/// the ghost layers (measured on `dam_break_column`: particles 5 mm, 1.5 Δx, inside the wall).
-/// Where i itself takes the difference form of eq. 10 (p_i < 0, interior), so does the wall,
-/// −(p_g − p_i), consistent with its fluid neighbours: otherwise those push i into a wall that
-/// cannot push back (measured: the top-left particle of `dam_break_column` 0.6Δx into the
-/// left wall by t = 0.06 s).
+/// F_ig between a fluid particle i and a wall or body ghost g (Pa): eq. 10 as between two fluid
+/// particles, with the ghost's extrapolated pressure p_g (eq. 19) — the sum form −(p_g + p_i),
+/// or −(p_g − p_i) for an interior particle in tension — so the wall is seen as the fluid it
+/// stands for, hydrostatically consistent, and may pull as well as push.
+/// Measured on `dam_break_column` (L/Δx = 40) against the earlier "push, never pull" form
+/// −(max(p_g, 0) + max(p_i, 0)): that clipping fed an instability that grew exponentially at the
+/// surge toe and at the contact line on the left wall (toe pressures doubling every ≈ 0.01 s to
+/// ±50 kPa by t = 0.16 s, where ρ0 g 2L = 2.9 kPa), kicked the toe ahead (front error vs
+/// Koshizuka & Oka 30 % → 21 % with this form) and made the C&L impact at P1 ring at 17.6 ρ0 g H
+/// (1.44 with this form). The price: a contact-line particle that touches the wall with a
+/// negative pressure is held to it, its centre up to 0.45 Δx past the wall face (the tolerance of
+/// `tests/walls.rs`). Clipping only p_i, −(p_g + max(p_i, 0)) at and near the surface, kept it
+/// within 0.11 Δx but left the toe noisy (3 kPa) and the front 23 % ahead.
 #[inline(always)]
 pub fn wall_pressure_term(p_i: f64, p_g: f64, interior: bool) -> f64 {
-    if p_i < 0.0 && interior {
-        -(p_g - p_i)
-    } else {
-        -(p_g.max(0.0) + p_i.max(0.0))
-    }
+    pressure_term(p_i, p_g, interior)
 }
 
 /// π_ij = u_ji·r_ji/|r_ji|² (1/s), eq. 12.
