@@ -264,8 +264,7 @@ pub fn run_from(
     };
     // Sample at an output time: series row (unless `record` is false: a resumed run's first
     // frame, whose row the checkpoint already holds), ParaView files, frames to the sinks.
-    let mut sample = |s: &mut Solver, rows: &mut Vec<Vec<f64>>, sinks: &mut [Box<dyn Sink>], record: bool| -> std::io::Result<()> {
-        s.surface(None);
+    let mut sample_view = |s: &Solver, rows: &mut Vec<Vec<f64>>, sinks: &mut [Box<dyn Sink>], record: bool| -> std::io::Result<()> {
         let row = diagnostics::sample_all(s, &extras);
         if let Some(v) = vtk.as_mut() {
             if record {
@@ -303,6 +302,11 @@ pub fn run_from(
             rows.push(row);
         }
         Ok(())
+    };
+    // The frame shows λ, classes and normals at the current positions (`Solver::output_view`),
+    // and leaves the run's own untouched.
+    let mut sample = |s: &mut Solver, rows: &mut Vec<Vec<f64>>, sinks: &mut [Box<dyn Sink>], record: bool| -> std::io::Result<()> {
+        s.output_view(|s| sample_view(s, rows, sinks, record))
     };
     let mut next_checkpoint = match checkpoints {
         Some((_, e)) => ((solver.t / e + 1e-9).floor() + 1.0) * e,

@@ -749,6 +749,23 @@ impl Solver {
         self.work.normal = out;
     }
 
+    /// Call `f` with λ, L, classes and normals of the fluid at the current positions (the frame a
+    /// viewer or a series shows), then put back the run's own — those of the last shifting pass,
+    /// which the next step's tensile switch uses — so taking a frame leaves no trace in the run
+    /// (the steps that land on output times are the only way `output.every` reaches it). Before,
+    /// output refreshed the classes as a side effect. A neighbour list due for rebuilding is rebuilt as the next step would (sorted); the ghost
+    /// pressures and volumes it recomputes are the ones the next right-hand side starts from.
+    pub fn output_view<R>(&mut self, f: impl FnOnce(&Solver) -> R) -> R {
+        if self.nl.stale(&self.parts.x, &self.domain) {
+            self.rebuild_neighbours(true);
+        }
+        let saved = (self.parts.l.clone(), self.parts.lambda.clone(), self.parts.class.clone(), self.parts.normal.clone());
+        self.surface(None);
+        let r = f(self);
+        (self.parts.l, self.parts.lambda, self.parts.class, self.parts.normal) = saved;
+        r
+    }
+
     /// Shift the fluid after a step (eqs. 14–18), by class, clamped to `max_shift`.
     pub fn apply_shifting(&mut self, u_max: f64) {
         if self.params.shifting == Shifting::None {

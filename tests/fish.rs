@@ -216,8 +216,9 @@ fn ghost_velocities_and_accelerations_include_the_frame_motion() {
 #[test]
 fn the_fish_accelerates_head_first_from_rest() {
     // fish.toml at its default L/Δx = 25 for four periods. Measured (cycle-mean surge speed,
-    // periods 1–4): 0.066, 0.280, 0.379, 0.399 m/s, head first (+x). (0.069, 0.323, 0.485,
-    // 0.562 before the ghosts could pull: the body felt no suction.)
+    // periods 1–4): 0.066, 0.266, 0.349, 0.339 m/s, head first (+x), the head 0.283 m forward.
+    // (0.069, 0.323, 0.485, 0.562 before the ghosts could pull, when the body felt no suction;
+    // 0.066, 0.280, 0.379, 0.399 with the ghosts pulling but output refreshing the classes.)
     let case = load("cases/fish.toml", &["time.t_end=1.112"]);
     let dir = std::env::temp_dir().join(format!("deltafish-selfprop-{}", std::process::id()));
     let opts = deltafish::run::Options { out_dir: Some(dir.clone()), progress: false, max_steps: None };
@@ -229,9 +230,9 @@ fn the_fish_accelerates_head_first_from_rest() {
     assert_eq!(v.len(), 4);
     assert!(v[0] > 0.0 && v[1] > v[0] && v[2] > v[1], "accelerates head first: {v:?}");
     assert!(fx[0] > 0.0 && fx[1] > 0.0, "thrust while accelerating: {fx:?}");
-    assert!(v[3] > 0.3 && v[3] < 0.6, "period-4 speed {:.3} m/s (measured 0.399)", v[3]);
+    assert!(v[3] > 0.25 && v[3] < 0.6, "period-4 speed {:.3} m/s (measured 0.339)", v[3]);
     let x = s.last("body.fish.x").unwrap();
-    assert!(x > 0.74 + 0.3, "the head moved forward to {x:.3} m");
+    assert!(x > 0.74 + 0.2, "the head moved forward to {x:.3} m (measured 1.023)");
     std::fs::remove_dir_all(&dir).ok();
 }
 

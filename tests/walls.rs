@@ -143,3 +143,26 @@ fn dam_break_front_against_koshizuka_oka_and_martin_moyce() {
     let v = deltafish::check::interpolate(&s.rows, k, 0.769 / 11.593).unwrap() / 0.146;
     assert!(((v - 1.252) / 1.252).abs() < 0.08, "t* = 0.769: x* = {v} vs 1.252");
 }
+
+#[test]
+fn taking_a_frame_leaves_no_trace_in_the_run() {
+    // The output pass recomputes λ, classes and normals at the current positions for the frame;
+    // `Solver::output_view` puts back the run's own, so a run sampled after every step and one
+    // never sampled take bitwise the same steps (same step end times: t_stop = t_end for both).
+    let case = load("cases/dam_break_column.toml", &["time.t_end=0.05"]);
+    let mut a = run::build(&case);
+    let mut b = run::build(&case);
+    let mut seen = 0;
+    for _ in 0..60 {
+        deltafish::integrator::step(&mut a, 0.05).unwrap();
+        deltafish::integrator::step(&mut b, 0.05).unwrap();
+        seen += b.output_view(|v| v.class_counts()[2]);
+    }
+    assert!(seen > 0, "the frames saw free-surface particles");
+    let nf = a.parts.n_fluid;
+    // (Fails with the frame's classes left in place: positions differ after 60 steps.)
+    assert!(a.parts.x[..nf] == b.parts.x[..nf], "positions differ");
+    assert!(a.parts.u[..nf] == b.parts.u[..nf], "velocities differ");
+    assert!(a.parts.rho[..nf] == b.parts.rho[..nf], "densities differ");
+    assert!(a.parts.class[..nf] == b.parts.class[..nf], "classes differ");
+}
