@@ -167,8 +167,10 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
 }
 
 /// Stop on NaN/∞, or a fluid particle more than the kernel support outside a side of the domain
-/// that is closed by a wall (through an open side, e.g. a tank's open top, a splash may fly; a
-/// case with no walls at all treats every non-periodic side as closed).
+/// that is closed by a wall, alongside that wall (through an open side, e.g. a tank's open top, a
+/// splash may fly, also over the top of a wall — measured: a spray particle of `dam_break` above
+/// 5 H at t = 1.44 s; a case with no walls at all treats every non-periodic side as closed), or
+/// farther than the domain's own size outside it.
 pub fn check_finite(s: &Solver) -> Result<(), BlowUp> {
     let nf = s.parts.n_fluid;
     let margin = s.params.kernel.support();
@@ -178,7 +180,14 @@ pub fn check_finite(s: &Solver) -> Result<(), BlowUp> {
     let bad = (0..nf).into_par_iter().find_first(|&i| {
         let (x, u, r) = (s.parts.x[i], s.parts.u[i], s.parts.rho[i]);
         !(x.x.is_finite() && x.y.is_finite() && u.x.is_finite() && u.y.is_finite() && r.is_finite())
-            || (0..2).any(|k| (closed(k, 0) && x[k] < d.min[k] - margin) || (closed(k, 1) && x[k] > d.max[k] + margin))
+            || (0..2).any(|k| {
+                let o = 1 - k;
+                let beside = x[o] >= d.min[o] && x[o] <= d.max[o];
+                let size = d.max[k] - d.min[k];
+                (beside && ((closed(k, 0) && x[k] < d.min[k] - margin) || (closed(k, 1) && x[k] > d.max[k] + margin)))
+                    || x[k] < d.min[k] - size
+                    || x[k] > d.max[k] + size
+            })
     });
     if let Some(i) = bad {
         let (x, u, r) = (s.parts.x[i], s.parts.u[i], s.parts.rho[i]);

@@ -9,7 +9,7 @@ use crate::case::Integrator;
 use crate::domain::Domain;
 use crate::kernel::WendlandC2;
 use crate::neighbours::NeighbourList;
-use crate::particles::{Particles, SurfaceClass};
+use crate::particles::{Kind, Particles, SurfaceClass};
 use crate::terms::continuity::{self, Diffusion};
 use crate::terms::eos::LinearEos;
 use crate::terms::momentum::{self, K_VISCOUS};
@@ -622,10 +622,12 @@ impl Solver {
                 .into_par_iter()
                 .with_min_len(64)
                 .map(|i| {
-                    wall::adami2012(
-                        &ctx, &parts.p, &parts.rho, &parts.u, i, nl.of(i), g,
-                        parts.a_ghost[i], parts.u[i], parts.no_slip[i],
-                    )
+                    let f = if parts.kind[i] == Kind::Wall {
+                        wall::normal_part(g - parts.a_ghost[i], parts.x[i], &self.domain)
+                    } else {
+                        g - parts.a_ghost[i]
+                    };
+                    wall::adami2012(&ctx, &parts.p, &parts.rho, &parts.u, i, nl.of(i), f, parts.u[i], parts.no_slip[i])
                 })
                 .collect();
             for (k, (p, us)) in out.into_iter().enumerate() {

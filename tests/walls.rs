@@ -104,11 +104,11 @@ fn dam_break_classification_at_rest_and_during_the_run() {
         if s.t >= t_out - 1e-12 {
             t_out += 0.005;
         }
-        // No particle goes through a wall (4 Δx of ghosts): no centre more than 0.5 Δx past a
-        // wall face. Measured: the contact-line particle on the left wall, held by its negative
-        // pressure (eq. 10 between fluid and ghosts, `momentum::wall_pressure_term`), is
-        // 0.35 Δx past the face by t = 0.1 s (0.45 Δx by t = 0.27 s); no other particle passes it.
-        let tol = 0.5 * dx;
+        // No particle centre passes a wall face. Measured: the closest comes within 0.30 Δx of
+        // a face by t = 0.1 s (0.04 Δx by the impact at t = 0.27 s). (With the full body force in
+        // the walls' ghost extrapolation, `wall::normal_part`, the contact-line particle on the
+        // left wall went 0.35 Δx past the face by t = 0.1 s.)
+        let tol = 0.0;
         for i in 0..s.parts.n_fluid {
             let x = s.parts.x[i];
             assert!(x.x > -tol && x.x < 0.584 + tol && x.y > -tol, "particle {} crossed a wall: {x:?} at t = {}", s.parts.id[i], s.t);

@@ -2,13 +2,36 @@
 //! Adami, Hu & Adams 2012, JCP 231:7057, eqs. 27–28).
 //!
 //! p_g = [Σ_f p_f W_gf + (f − a_g)·Σ_f ρ_f r_gf W_gf] / Σ_f W_gf, r_gf = r_g − r_f;
+//! for the ghosts of a tank's walls, only the wall-normal part of f − a_g (`normal_part`);
 //! ρ_g = ρ0 + p_g/c0²; ũ_g = Σ_f u_f W_gf / Σ_f W_gf and, for no-slip, u*_g = 2u_g − ũ_g in the
 //! viscous term. A ghost with no fluid neighbour keeps p = 0 and u* = u_g.
 
 use super::PairCtx;
+use crate::domain::Domain;
 use crate::V2;
 
-/// Extrapolated (p_g, u*_g) for ghost g, whose neighbour list holds fluid particles only.
+/// The part of f − a_g (m/s²) that the extrapolation of a tank-wall ghost at `x` uses: the
+/// components normal to the walls it lies behind (x beyond a side in that axis; both at a
+/// corner). Eq. 19 comes from the fluid's momentum balance across the wall, where the fluid
+/// moves with the wall; along the wall it need not (a film falls down a vertical wall while the
+/// wall stays put), and there the full vector gave the ghosts beside a film a hydrostatic
+/// gradient that held the film up. Measured on `dam_break` (H/Δx = 50) with eq. 10 between fluid
+/// and ghosts: with the full vector a particle of the run-up jet hung on the far wall at 3.3 H
+/// and crept up over its top (t = 1.29 s); on `dam_break_column` the contact-line particle went
+/// 0.45 Δx past the left wall's face, with the normal part none passes the face.
+#[inline]
+pub fn normal_part(f: V2, x: V2, domain: &Domain) -> V2 {
+    let mut n = V2::zeros();
+    for k in 0..2 {
+        if x[k] < domain.min[k] || x[k] > domain.max[k] {
+            n[k] = f[k];
+        }
+    }
+    n
+}
+
+/// Extrapolated (p_g, u*_g) for ghost g, whose neighbour list holds fluid particles only;
+/// `f_rel` = f − a_g, the body force less the ghost's own acceleration (m/s²).
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn adami2012(
@@ -18,8 +41,7 @@ pub fn adami2012(
     u: &[V2],
     g: usize,
     nbrs: &[u32],
-    body_force: V2,
-    a_g: V2,
+    f_rel: V2,
     u_g: V2,
     no_slip: bool,
 ) -> (f64, V2) {
@@ -36,7 +58,7 @@ pub fn adami2012(
     if sw <= 0.0 {
         return (0.0, u_g);
     }
-    let p_g = (spw + (body_force - a_g).dot(&srw)) / sw;
+    let p_g = (spw + f_rel.dot(&srw)) / sw;
     let u_star = if no_slip { 2.0 * u_g - suw / sw } else { u_g };
     (p_g, u_star)
 }
