@@ -35,7 +35,8 @@ fn hydrostatic_tank_settles_to_rho_g_d() {
     assert_eq!(nf, n0);
     assert_eq!(s.parts.m[..nf].iter().sum::<f64>(), m0, "mass is conserved exactly");
     let (g, rho0, dx): (f64, f64, f64) = (9.81, 1000.0, case.discretisation.dx);
-    // Max |u| below 1 % of √(g d_max) (measured: 0.0134 m/s = 0.60 %, with water's ν).
+    // Max |u| below 1 % of √(g d_max) (measured: 0.0155 m/s = 0.70 %, with water's ν;
+    // worst row 0.744 % off ρ0 g d).
     let umax = (0..nf).map(|i| s.parts.u[i].norm()).fold(0.0, f64::max);
     let depth: f64 = 0.5;
     assert!(umax < 0.01 * (g * depth).sqrt(), "max |u| = {umax}");
