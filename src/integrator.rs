@@ -168,9 +168,9 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
 
 /// Stop on NaN/∞, or a fluid particle more than the kernel support outside a side of the domain
 /// that is closed by a wall, alongside that wall (through an open side, e.g. a tank's open top, a
-/// splash may fly, also over the top of a wall — measured: a spray particle of `dam_break` above
-/// 5 H at t = 1.44 s; a case with no walls at all treats every non-periodic side as closed), or
-/// farther than the domain's own size outside it.
+/// splash may fly above the walls — measured: a spray particle of `dam_break` at 5.1 H at
+/// t ≈ 1.4 s; one that comes down outside the tank stops the run; a case with no walls at all
+/// treats every non-periodic side as closed), or farther than the domain's own size outside it.
 pub fn check_finite(s: &Solver) -> Result<(), BlowUp> {
     let nf = s.parts.n_fluid;
     let margin = s.params.kernel.support();

@@ -167,3 +167,24 @@ fn taking_a_frame_leaves_no_trace_in_the_run() {
     assert!(a.parts.rho[..nf] == b.parts.rho[..nf], "densities differ");
     assert!(a.parts.class[..nf] == b.parts.class[..nf], "classes differ");
 }
+
+#[test]
+fn a_splash_above_the_walls_is_not_a_blow_up_but_a_particle_through_one_is() {
+    // dam_break_column: walls left, right and below, open above (the domain is 0.584 m square).
+    let case = load("cases/dam_break_column.toml", &[]);
+    let mut s = run::build(&case);
+    let check = |s: &deltafish::scheme::Solver| deltafish::integrator::check_finite(s).is_ok();
+    assert!(check(&s));
+    let x0 = s.parts.x[0];
+    for (at, ok) in [
+        ((0.3, 0.7), true),    // above the tank, inside the open top's span
+        ((-0.1, 0.7), true),   // above the top of the left wall
+        ((-0.1, 0.2), false),  // through the left wall
+        ((0.3, -0.1), false),  // through the floor
+        ((0.3, 1.3), false),   // more than the domain's size above it
+    ] {
+        s.parts.x[0] = deltafish::V2::new(at.0, at.1);
+        assert_eq!(check(&s), ok, "particle at {at:?}");
+    }
+    s.parts.x[0] = x0;
+}
