@@ -56,7 +56,8 @@ pub struct Params {
 
 /// F_ij and K μ π_ij (Pa) of the momentum equation (eqs. 10–12) between fluid particle i
 /// (pressure p_i, velocity u_i, classed interior or not) and particle j at r_ji = d, |d| = r:
-/// fluid–fluid with the tensile switch, fluid–ghost with the wall form and, for no-slip, u*_g.
+/// fluid–fluid with the tensile switch, fluid–ghost with eq. 10 on the ghost's extrapolated
+/// pressure (`momentum::wall_pressure_term`) and, for no-slip, u*_g.
 /// `rhs` and `body_forces` share it, so a body feels exactly what its fluid feels.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
@@ -144,8 +145,8 @@ impl<const V: usize> block::PairPass for RhsPass<'_, V> {
         let (mut gdiv, mut gacc) = (0.0, V2::zeros());
         for run in block::runs(nb) {
             block::fill(&self.ctx, i, run, nf, Ghosts::Apart, [vol, &parts.p, &parts.rho], vecs, blk, |j, d, r, f| {
-                // Ghosts: divergence and momentum with the wall form; no δ-diffusion (see
-                // README: ghosts carry the extrapolated, hydrostatically consistent density).
+                // Ghosts: divergence, and momentum with `wall_pressure_term` and u*_g; no
+                // δ-diffusion (ghosts carry the extrapolated, hydrostatically consistent density).
                 let gw = d * f;
                 gdiv += continuity::divergence_pair(parts.u[j] - ui, gw, vol[j]);
                 let (f_ij, visc) = momentum_pair_terms(parts, nf, k_mu, pi, ui, interior, j, d, r);
