@@ -756,8 +756,9 @@ impl Solver {
     /// viewer or a series shows), then put back the run's own — those of the last shifting pass,
     /// which the next step's tensile switch uses — so taking a frame leaves no trace in the run
     /// (the steps that land on output times are the only way `output.every` reaches it). Before,
-    /// output refreshed the classes as a side effect. A neighbour list due for rebuilding is rebuilt as the next step would (sorted); the ghost
-    /// pressures and volumes it recomputes are the ones the next right-hand side starts from.
+    /// output refreshed the classes as a side effect. A neighbour list due for rebuilding is
+    /// rebuilt as the next step would (sorted); the ghost pressures and volumes it recomputes are
+    /// the ones the next right-hand side starts from.
     pub fn output_view<R>(&mut self, f: impl FnOnce(&Solver) -> R) -> R {
         if self.nl.stale(&self.parts.x, &self.domain) {
             self.rebuild_neighbours(true);

@@ -33,12 +33,12 @@ pub fn pressure_term(p_i: f64, p_j: f64, interior: bool) -> f64 {
 /// surge toe and at the contact line on the left wall (toe pressures doubling every ≈ 0.01 s to
 /// ±50 kPa by t = 0.16 s, where ρ0 g 2L = 2.9 kPa), kicked the toe ahead (front error vs
 /// Koshizuka & Oka 30 % → 21 % with this form) and made the C&L impact at P1 ring at 17.6 ρ0 g H
-/// (1.44 with this form). A wall that can pull holds a film whose ghosts say it is supported:
-/// hence only the wall-normal part of the body force in the walls' extrapolation
-/// (`wall::normal_part`). Measured alternatives: clipping only p_i at and near the surface,
-/// −(p_g + max(p_i, 0)), left the toe noisy (3 kPa) and the front 23 % ahead; no pull at and
-/// near the surface, −max(p_g + p_i, 0), let the contact line on the left wall go unstable
-/// (74 kPa by t = 0.2 s).
+/// (6.6 with this form and the walls' normal part). A wall that can pull holds a film whose
+/// ghosts say it is supported: hence only the wall-normal part of the body force in the walls'
+/// extrapolation (`wall::normal_part`). Measured alternatives (before that fix): clipping only
+/// p_i at and near the surface, −(p_g + max(p_i, 0)), left the toe noisy (3 kPa) and the front
+/// 23 % ahead; no pull at and near the surface, −max(p_g + p_i, 0), let the contact line on the
+/// left wall go unstable (74 kPa by t = 0.2 s).
 #[inline(always)]
 pub fn wall_pressure_term(p_i: f64, p_g: f64, interior: bool) -> f64 {
     pressure_term(p_i, p_g, interior)
