@@ -41,9 +41,7 @@ pub fn max_speed(u: &[V2]) -> f64 {
 /// Advance one time step, never past `t_stop` (an output time). Returns Err on a blow-up, with
 /// the state left as it was at the end of the failed step.
 pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
-    if s.nl.stale(&s.parts.x, &s.domain) {
-        s.rebuild_neighbours(true);
-    }
+    s.ensure_sorted_neighbours();
     let nf = s.parts.n_fluid;
     let (a, b) = tableau(s.params.integrator);
     // The stage copies reuse the solver's work arrays (handed back at the end of the step).

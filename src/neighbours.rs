@@ -276,8 +276,8 @@ impl NeighbourList {
             ch.nbrs.clear();
             ch.offsets.push(0);
             // Candidates of one particle, written unconditionally and kept by advancing the
-            // count (about two thirds of the 3×3 block are rejected, at random: a branch there
-            // mispredicts).
+            // count (about half of the 5×5 block of half cells is rejected, at random: a branch
+            // there mispredicts).
             let mut buf: Vec<u32> = Vec::new();
             for i in lo..hi {
                 let xi = x[i];

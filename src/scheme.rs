@@ -475,9 +475,18 @@ impl Solver {
         nl.rebuild(x, domain, p.kernel.support(), p.skin, &accept);
     }
 
+    /// Rebuild the lists if they are stale, without reordering (within a step).
     fn ensure_neighbours(&mut self) {
         if self.nl.stale(&self.parts.x, &self.domain) {
             self.rebuild_neighbours(false);
+        }
+    }
+
+    /// Rebuild the lists if they are stale, sorting the fluid first: what a step does before
+    /// its first stage, and what the output pass does so that it leaves the step nothing else.
+    pub fn ensure_sorted_neighbours(&mut self) {
+        if self.nl.stale(&self.parts.x, &self.domain) {
+            self.rebuild_neighbours(true);
         }
     }
 
@@ -760,9 +769,7 @@ impl Solver {
     /// rebuilt as the next step would (sorted); the ghost pressures and volumes it recomputes are
     /// the ones the next right-hand side starts from.
     pub fn output_view<R>(&mut self, f: impl FnOnce(&Solver) -> R) -> R {
-        if self.nl.stale(&self.parts.x, &self.domain) {
-            self.rebuild_neighbours(true);
-        }
+        self.ensure_sorted_neighbours();
         let saved = (self.parts.l.clone(), self.parts.lambda.clone(), self.parts.class.clone(), self.parts.normal.clone());
         self.surface(None);
         let r = f(self);
