@@ -85,6 +85,10 @@ pub enum Dof {
     X,
     /// Heave: y of the head.
     Y,
+    /// Yaw: the heading, turning about the centroid of the deformed body (model.md eq. 23 with
+    /// the deformation's angular momentum). With yaw free, `x` and `y` (free or held) are the
+    /// centroid's rather than the head's.
+    Yaw,
 }
 
 /// The travelling-wave undulation of model.md eqs. 24–26 (Sun, Colagrossi & Zhang 2018).
@@ -142,8 +146,9 @@ pub struct BodyCfg {
     /// The undulation; absent = a rigid body.
     #[serde(default)]
     pub undulation: Option<UndulationCfg>,
-    /// Degrees of freedom moved by the fluid's force: any of `x`, `y` (default none). Yaw is
-    /// held at `heading`.
+    /// Degrees of freedom moved by the fluid's force and torque: any of `x`, `y`, `yaw` (default
+    /// none; held yaw keeps `heading`). With `yaw` the body turns about its centroid, and `x`,
+    /// `y` and `velocity` refer to the centroid instead of the head.
     #[serde(default)]
     pub free: Vec<Dof>,
     /// Prescribed velocity [vx, vy] of the degrees of freedom that are not free (m/s), default

@@ -1,6 +1,6 @@
 //! Exact checkpoints: everything a run needs to go on bit for bit as if it had never stopped.
 //!
-//! File layout (version 1): one line of JSON (format version, crate version, case name, the
+//! File layout (version 2): one line of JSON (format version, crate version, case name, the
 //! resolved case TOML and its FNV-1a hash, t, step, Δt, counters, the run loop's next output
 //! index, array lengths), then raw little-endian arrays in a fixed order: every particle field,
 //! the neighbour lists' build positions (so the lists are rebuilt identical), each body's frame
@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// Checkpoint format version.
-pub const FORMAT: u32 = 1;
+pub const FORMAT: u32 = 2;
 
 /// FNV-1a 64 of a text (the resolved case).
 pub fn hash(text: &str) -> String {
@@ -171,8 +171,11 @@ pub fn write(path: &Path, case: &Case, s: &Solver, lp: &LoopState) -> std::io::R
         w.v(*x);
     }
     for b in &s.bodies {
-        for v in [b.x, b.v, b.a, b.centroid] {
+        for v in [b.x, b.v, b.a, b.centroid, b.rc, b.vc, b.ac] {
             w.v(v);
+        }
+        for f in [b.phi, b.omega, b.alpha] {
+            w.f(f);
         }
         for f in [&b.force, &b.step_force] {
             for v in [f.f, f.f_pressure, f.f_viscous] {
@@ -259,6 +262,12 @@ pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Solver, Lo
         b.v = r.v().map_err(e)?;
         b.a = r.v().map_err(e)?;
         b.centroid = r.v().map_err(e)?;
+        b.rc = r.v().map_err(e)?;
+        b.vc = r.v().map_err(e)?;
+        b.ac = r.v().map_err(e)?;
+        b.phi = r.f().map_err(e)?;
+        b.omega = r.f().map_err(e)?;
+        b.alpha = r.f().map_err(e)?;
         for k in 0..2 {
             let f = if k == 0 { &mut b.force } else { &mut b.step_force };
             f.f = r.v().map_err(e)?;
@@ -280,6 +289,9 @@ pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Solver, Lo
     s.dt_limit = DtLimit::from_name(&h.dt_limit).ok_or_else(|| fmt(&format!("unknown time-step limit `{}`", h.dt_limit)))?;
     s.clamped_shifts = h.clamped_shifts;
     s.t_stage = h.t_stage;
+    for b in &mut s.bodies {
+        b.restore_cached(h.t_stage);
+    }
     s.build_lists_at(&x_build);
     s.nl.builds = h.builds;
     s.update_cut_mask();

@@ -86,7 +86,7 @@ pub fn body_values(b: &crate::body::Body) -> [f64; 12] {
         b.v.x,
         b.v.y,
         b.phi - std::f64::consts::PI,
-        0.0,
+        b.omega,
         f.f.x,
         f.f.y,
         f.torque,

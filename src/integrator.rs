@@ -55,12 +55,11 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
         v.extend_from_slice(&s.parts.rho[..nf]);
     }
 
-    // Bodies: frame state (X, V) integrated with the same tableau from the forces of each stage
+    // Bodies: rigid state ([x, y, φ] and its rates, `Body::dofs`) integrated with the same tableau from the forces of each stage
     // (model.md eqs. 22–23, the paper's parallel staggered coupling); ghosts are placed at each
     // stage's time with the acceleration of the stage before.
     let t0 = s.t;
-    let bx0: Vec<V2> = s.bodies.iter().map(|b| b.x).collect();
-    let bv0: Vec<V2> = s.bodies.iter().map(|b| b.v).collect();
+    let b0: Vec<([f64; 3], [f64; 3])> = s.bodies.iter().map(|b| (b.dofs().0, b.dofs().1)).collect();
     let (a_max, i_amax) = s.rhs();
     s.body_forces();
     s.body_accelerations();
@@ -91,20 +90,15 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
     s.dt = dt;
     s.dt_limit = limit;
 
-    let mut acc_bx = bx0.clone();
-    let mut acc_bv = bv0.clone();
+    let mut acc_b = b0.clone();
     let mut mean_f = vec![crate::body::BodyForce::default(); s.bodies.len()];
     for st in 0..a.len() {
         if st > 0 {
             let c = a[st] * dt;
             for (k, b) in s.bodies.iter_mut().enumerate() {
-                let (v, acc) = (b.v, b.a);
-                for d in 0..2 {
-                    if b.free[d] {
-                        b.x[d] = bx0[k][d] + c * v[d];
-                        b.v[d] = bv0[k][d] + c * acc[d];
-                    }
-                }
+                let (_, v, acc) = b.dofs();
+                let (p0, v0) = b0[k];
+                b.set_dofs(std::array::from_fn(|d| p0[d] + c * v[d]), std::array::from_fn(|d| v0[d] + c * acc[d]));
                 b.prescribe(t0 + c);
             }
             s.place_bodies(t0 + c);
@@ -126,8 +120,11 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
         let w = b[st] * dt;
         if w != 0.0 {
             for (k, body) in s.bodies.iter().enumerate() {
-                acc_bx[k] += body.v * w;
-                acc_bv[k] += body.a * w;
+                let (_, v, acc) = body.dofs();
+                for d in 0..3 {
+                    acc_b[k].0[d] += v[d] * w;
+                    acc_b[k].1[d] += acc[d] * w;
+                }
                 mean_f[k].add_scaled(b[st], &body.force);
             }
             let parts = &s.parts;
@@ -146,12 +143,7 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
     s.t += dt;
     s.step += 1;
     for (k, b) in s.bodies.iter_mut().enumerate() {
-        for d in 0..2 {
-            if b.free[d] {
-                b.x[d] = acc_bx[k][d];
-                b.v[d] = acc_bv[k][d];
-            }
-        }
+        b.set_dofs(acc_b[k].0, acc_b[k].1);
         b.prescribe(s.t);
         b.step_force = mean_f[k];
     }

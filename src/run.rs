@@ -74,11 +74,12 @@ pub fn derived(case: &Case) -> serde_json::Value {
     let bodies: Vec<serde_json::Value> = bodies
         .iter()
         .map(|b| {
-            let free: Vec<&str> = [b.free[0].then_some("x"), b.free[1].then_some("y")].into_iter().flatten().collect();
+            let free: Vec<&str> = [b.free[0].then_some("x"), b.free[1].then_some("y"), b.free[2].then_some("yaw")].into_iter().flatten().collect();
             json!({
                 "name": b.name,
                 "area_m2": b.area,
                 "mass_kg_per_m": b.mass,
+                "inertia_about_centroid_kg_m": b.inertia.ic,
                 "ghosts": b.mat.len(),
                 "thin_body_cut_from_x_over_l": b.x_cut / b.length,
                 "free": free,

@@ -504,6 +504,7 @@ impl Solver {
             return;
         }
         for b in &mut self.bodies {
+            b.sync(t);
             let r = b.range();
             let placed: Vec<(V2, V2, V2)> = (0..b.mat.len()).into_par_iter().map(|k| b.ghost(k, t)).collect();
             for (k, (x, u, a)) in placed.into_iter().enumerate() {
@@ -512,7 +513,6 @@ impl Solver {
                 self.parts.u[i] = u;
                 self.parts.a_ghost[i] = a;
             }
-            b.centroid = b.centroid_at(t);
         }
         self.update_cut_mask();
     }
@@ -600,17 +600,13 @@ impl Solver {
         }
     }
 
-    /// Accelerations of the bodies' free degrees of freedom from their last forces (model.md
-    /// eq. 22: M dV/dt = M f + F); the held ones were set by `Body::prescribe` when the stage's
-    /// bodies were placed.
+    /// Accelerations of the bodies' free degrees of freedom from their last forces and torques
+    /// (model.md eqs. 22–23, `Body::accelerate`); the held ones were set by `Body::prescribe`
+    /// when the stage's bodies were placed.
     pub fn body_accelerations(&mut self) {
         let g = self.params.gravity;
         for b in &mut self.bodies {
-            for k in 0..2 {
-                if b.free[k] {
-                    b.a[k] = g[k] + b.force.f[k] / b.mass;
-                }
-            }
+            b.accelerate(g);
         }
     }
 

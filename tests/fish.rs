@@ -195,22 +195,116 @@ fn ghost_velocities_and_accelerations_include_the_frame_motion() {
     let case = load("cases/fish_towed.toml", &["bodies[0].heading=30"]);
     let (_, bodies) = deltafish::setup::particles_and_bodies(&case);
     let mut b = bodies[0].clone();
-    let eps = 1e-5;
+    let at = |b: &mut deltafish::body::Body, t: f64, k: usize| {
+        b.prescribe(t);
+        b.ghost(k, t)
+    };
     for &t in &[0.05, 0.2, 0.31, 0.9] {
-        let at = |b: &mut deltafish::body::Body, t: f64, k: usize| {
-            b.prescribe(t);
-            b.ghost(k, t)
-        };
-        for k in (0..b.mat.len()).step_by(37) {
-            let (_, v, a) = at(&mut b, t, k);
-            let (xp, vp, _) = at(&mut b, t + eps, k);
-            let (xm, vm, _) = at(&mut b, t - eps, k);
-            let v_fd = (xp - xm) / (2.0 * eps);
-            let a_fd = (vp - vm) / (2.0 * eps);
-            assert!((v - v_fd).norm() < 1e-6 * (1.0 + v.norm()), "t = {t}, ghost {k}: v {v:?} vs {v_fd:?}");
-            assert!((a - a_fd).norm() < 1e-4 * (1.0 + a.norm()), "t = {t}, ghost {k}: a {a:?} vs {a_fd:?}");
-        }
+        assert_time_derivatives(&mut b, t, 37, at);
     }
+}
+
+/// Ghost k's velocity and acceleration from `at(body, t, k)` against central differences of
+/// its position and velocity, for every `stride`-th ghost.
+fn assert_time_derivatives(
+    b: &mut deltafish::body::Body,
+    t: f64,
+    stride: usize,
+    at: impl Fn(&mut deltafish::body::Body, f64, usize) -> (deltafish::V2, deltafish::V2, deltafish::V2),
+) {
+    let eps = 1e-5;
+    for k in (0..b.mat.len()).step_by(stride) {
+        let (_, v, a) = at(b, t, k);
+        let (xp, vp, _) = at(b, t + eps, k);
+        let (xm, vm, _) = at(b, t - eps, k);
+        let v_fd = (xp - xm) / (2.0 * eps);
+        let a_fd = (vp - vm) / (2.0 * eps);
+        assert!((v - v_fd).norm() < 1e-6 * (1.0 + v.norm()), "t = {t}, ghost {k}: v {v:?} vs {v_fd:?}");
+        assert!((a - a_fd).norm() < 1e-4 * (1.0 + a.norm()), "t = {t}, ghost {k}: a {a:?} vs {a_fd:?}");
+    }
+}
+
+#[test]
+fn a_turning_body_moves_its_ghosts_with_the_rotation() {
+    // Yaw free: the frame turns about the centroid. Give the centroid and the heading a
+    // prescribed quadratic motion (ω, α ≠ 0) and check that the ghosts' velocities and
+    // accelerations are the time derivatives of their positions (central differences, test only),
+    // i.e. that the head's X, V, A derived from the centroid and the rotation terms agree.
+    let case = load("cases/fish.toml", &["bodies[0].free=[\"x\", \"y\", \"yaw\"]"]);
+    let (_, bodies) = deltafish::setup::particles_and_bodies(&case);
+    let mut b = bodies[0].clone();
+    let (phi0, w0, a0) = (b.phi, 1.3, -2.1);
+    let (r0, v0, acc0) = (b.rc, deltafish::V2::new(0.2, -0.1), deltafish::V2::new(-0.4, 0.7));
+    let at = |b: &mut deltafish::body::Body, t: f64, k: usize| {
+        b.phi = phi0 + w0 * t + 0.5 * a0 * t * t;
+        b.omega = w0 + a0 * t;
+        b.alpha = a0;
+        b.rc = r0 + v0 * t + acc0 * (0.5 * t * t);
+        b.vc = v0 + acc0 * t;
+        b.ac = acc0;
+        b.sync(t);
+        b.ghost(k, t)
+    };
+    for &t in &[0.05, 0.2, 0.31, 0.9] {
+        assert_time_derivatives(&mut b, t, 23, at);
+        // The centroid of the placed body is the state's r_c.
+        at(&mut b, t, 0);
+        let n = b.mass_pts.len() as f64;
+        let c = b.mass_pts.iter().map(|&m| b.material_point(m, t).0).sum::<deltafish::V2>() / n;
+        assert!((c - b.rc).norm() < 1e-12, "t = {t}: centroid {c:?} vs r_c {:?}", b.rc);
+    }
+}
+
+#[test]
+fn an_undulating_body_in_a_vacuum_keeps_zero_momentum() {
+    // Free in x, y and yaw with no fluid force or torque, integrated with the solver's RK4 weights:
+    // the centroid must not move and the angular momentum about it, computed from the mass points'
+    // lab velocities, must stay zero — the yaw recoil I_c ω = −Σ m (q − q_c) × (q̇ − q̇_c), with
+    // İ_c in the balance. Measured (fish.toml's body, Δt = T/400, two periods): max |H| = 1.1e-11
+    // against the deformation's own max |Σ m d × ḋ| = 0.102 N m s/m, recoil up to |ω| = 1.19 rad/s;
+    // without the İ_c ω term |H| reaches 2.6e-4 and the test fails.
+    let case = load("cases/fish.toml", &["bodies[0].free=[\"x\", \"y\", \"yaw\"]"]);
+    let (_, bodies) = deltafish::setup::particles_and_bodies(&case);
+    let mut b = bodies[0].clone();
+    let g = deltafish::V2::zeros();
+    let (period, n) = (0.278, 800);
+    let dt = 2.0 * period / n as f64;
+    let (ca, cb) = ([0.0, 0.5, 0.5, 1.0], [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0]);
+    let (mut h_worst, mut w_max, mut h_def_max, mut rc_off) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let rc0 = b.rc;
+    let mut t = 0.0;
+    b.sync(t);
+    for _ in 0..n {
+        let (p0, v0, _) = b.dofs();
+        let (mut pa, mut va) = (p0, v0);
+        for st in 0..4 {
+            if st > 0 {
+                let (_, v, a) = b.dofs();
+                b.set_dofs(std::array::from_fn(|d| p0[d] + ca[st] * dt * v[d]), std::array::from_fn(|d| v0[d] + ca[st] * dt * a[d]));
+                b.sync(t + ca[st] * dt);
+            }
+            b.accelerate(g);
+            let (_, v, a) = b.dofs();
+            for d in 0..3 {
+                pa[d] += cb[st] * dt * v[d];
+                va[d] += cb[st] * dt * a[d];
+            }
+        }
+        b.set_dofs(pa, va);
+        t += dt;
+        b.sync(t);
+        b.accelerate(g);
+        let h = b.angular_momentum(t);
+        let h_def = h - b.inertia.ic * b.omega;
+        h_worst = h_worst.max(h.abs());
+        h_def_max = h_def_max.max(h_def.abs());
+        w_max = w_max.max(b.omega.abs());
+        rc_off = rc_off.max((b.rc - rc0).norm());
+    }
+    eprintln!("vacuum: max |H| {h_worst:.3e}, max |H_def| {h_def_max:.3e} N m s/m, max |ω| {w_max:.4} rad/s, centroid moved {rc_off:.2e} m");
+    assert!(w_max > 0.05, "the body recoils in yaw: max |ω| = {w_max}");
+    assert!(h_worst < 1e-6 * h_def_max, "angular momentum {h_worst:e} vs the deformation's {h_def_max:e}");
+    assert!(rc_off < 1e-12, "centroid moved {rc_off:e} m");
 }
 
 #[test]
@@ -233,6 +327,31 @@ fn the_fish_accelerates_head_first_from_rest() {
     assert!(v[3] > 0.25 && v[3] < 0.6, "period-4 speed {:.3} m/s (measured 0.339)", v[3]);
     let x = s.last("body.fish.x").unwrap();
     assert!(x > 0.74 + 0.2, "the head moved forward to {x:.3} m (measured 1.023)");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_fish_free_to_recoil_swims_with_a_bounded_yaw() {
+    // fish.toml free in x, y and yaw (two periods, L/Δx = 25): the fluid's torque turns the body
+    // about its centroid. Measured: max |θ| 0.065 rad, max |ω| 1.50 rad/s (in a vacuum the same
+    // undulation recoils at up to 1.19 rad/s: the fluid pushing back on the tail adds to the
+    // recoil, as in Lighthill's theory), cycle-mean head speed 0.011 then 0.059 m/s (surge only:
+    // 0.066, 0.266). With the torque's sign flipped the yaw runs away and the run blows up at
+    // t = 0.077 s.
+    let case = load("cases/fish.toml", &["time.t_end=0.556", "bodies[0].free=[\"x\", \"y\", \"yaw\"]"]);
+    let dir = std::env::temp_dir().join(format!("deltafish-yaw-{}", std::process::id()));
+    let opts = deltafish::run::Options { out_dir: Some(dir.clone()), progress: false, max_steps: None };
+    let s = deltafish::run::run(&case, &opts).unwrap();
+    assert_eq!(s.ending, deltafish::run::Ending::Completed);
+    let (h, rows) = deltafish::series::read(&dir.join("bodies.csv")).unwrap();
+    let col = |name: &str| h.iter().position(|c| c.starts_with(name)).unwrap();
+    let theta = rows.iter().map(|r| r[col("body.fish.theta")].abs()).fold(0.0, f64::max);
+    let omega = rows.iter().map(|r| r[col("body.fish.omega")].abs()).fold(0.0, f64::max);
+    let v = cycle_means(&dir, "body.fish.vx", 0.278);
+    eprintln!("free yaw: max |θ| {theta:.4} rad, max |ω| {omega:.3} rad/s, cycle-mean vx {v:?}");
+    assert!(theta > 0.01 && theta < 0.2, "max |θ| = {theta:.4} rad (measured 0.065)");
+    assert!(omega > 0.5 && omega < 3.0, "max |ω| = {omega:.3} rad/s (measured 1.50)");
+    assert!(v[0] > 0.0 && v[1] > v[0], "head first: {v:?}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -23,15 +23,16 @@ fn opts(dir: &Path) -> Options {
 }
 
 /// Run `path` with `sets` in one go, and again from its middle checkpoint; compare.
-fn restart_is_exact(path: &str, sets: &[&str], files: &[&str]) {
+/// `tag` names the test's own scratch directories (tests run in parallel).
+fn restart_is_exact(tag: &str, path: &str, sets: &[&str], files: &[&str]) {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let case = Case::load(Path::new(path), &sets).unwrap();
-    let whole = tmp(&format!("{}-whole", case.name));
+    let whole = tmp(&format!("{tag}-whole"));
     let s = run::run(&case, &opts(&whole)).unwrap();
     assert_eq!(s.ending, run::Ending::Completed);
     let cps = checkpoints(&whole);
     assert_eq!(cps.len(), 2, "a checkpoint half-way and one at the end: {cps:?}");
-    let half = tmp(&format!("{}-resumed", case.name));
+    let half = tmp(&format!("{tag}-resumed"));
     let (c2, solver, lp) = deltafish::checkpoint::read(&cps[0], Some(&case)).unwrap();
     assert!(solver.step > 0 && solver.step < s.steps, "checkpoint at step {} of {}", solver.step, s.steps);
     let s2 = run::run_from(&c2, &opts(&half), &mut [], Some((solver, lp))).unwrap();
@@ -55,6 +56,7 @@ fn restart_is_exact(path: &str, sets: &[&str], files: &[&str]) {
 #[test]
 fn taylor_green_restarts_bit_for_bit() {
     restart_is_exact(
+        "tg",
         "cases/taylor_green.toml",
         &["time.t_end=0.2", "output.every=0.05", "output.checkpoint_every=0.1"],
         &["series.csv"],
@@ -64,8 +66,26 @@ fn taylor_green_restarts_bit_for_bit() {
 #[test]
 fn the_fish_restarts_bit_for_bit() {
     restart_is_exact(
+        "fish",
         "cases/fish.toml",
         &["time.t_end=0.1112", "output.every=0.0278", "output.checkpoint_every=0.0556", "discretisation.dx=0.0185"],
+        &["series.csv", "bodies.csv"],
+    );
+}
+
+#[test]
+fn a_fish_free_in_yaw_restarts_bit_for_bit() {
+    // The rigid state of a turning body (centroid, heading, ω, α) goes through the checkpoint.
+    restart_is_exact(
+        "fish-yaw",
+        "cases/fish.toml",
+        &[
+            "time.t_end=0.1112",
+            "output.every=0.0278",
+            "output.checkpoint_every=0.0556",
+            "discretisation.dx=0.0185",
+            "bodies[0].free=[\"x\", \"y\", \"yaw\"]",
+        ],
         &["series.csv", "bodies.csv"],
     );
 }

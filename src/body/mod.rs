@@ -9,6 +9,16 @@
 //! Frames: body-frame x runs from the head (0) to the tail (L) along the undeformed midline, y
 //! across it. A lab point is r = X + R(φ) q, X the head, φ = heading + π, so at heading 0 the
 //! head points to +x and the tail trails behind it.
+//!
+//! Rigid motion (model.md eqs. 22–23). With yaw held the frame's degrees of freedom are the
+//! head's x and y (prescribed, or free: M a_c = M g + F for the centroid, whose acceleration is
+//! the head's plus the deformation's, A + R q̈_c). With yaw free the body turns about the
+//! centroid r_c of its deformed shape and its translational degrees of freedom are the
+//! centroid's: M dv_c/dt = M g + F, and about r_c dH/dt = T with
+//! H = I_c ω + Σ m (q − q_c) × (q̇ − q̇_c), i.e. I_c α = T − İ_c ω − Σ m (q − q_c) × (q̈ − q̈_c):
+//! model.md's d(I_c ω)/dt = T plus the angular momentum of the prescribed deformation relative to
+//! the frame (zero for a rigid body; for the undulating fish it is the yaw recoil). I_c, İ_c and
+//! the deformation term come from the deformed shape at each stage.
 
 pub mod fish;
 pub mod naca;
@@ -57,11 +67,27 @@ pub struct Body {
     pub undulation: Option<Undulation>,
     /// φ = heading + π (rad): the rotation from the body frame to the lab.
     pub phi: f64,
-    /// (sin φ, cos φ), fixed with φ at construction: the pair cut turns points into the body
-    /// frame for every tested pair, so the rotation is not recomputed there.
+    /// (sin φ, cos φ), set with φ at each placement (`sync`): the pair cut turns points into
+    /// the body frame for every tested pair, so the rotation is not recomputed there.
     rot: (f64, f64),
-    /// Free degrees of freedom [x, y].
-    pub free: [bool; 2],
+    /// Yaw rate ω = dφ/dt (rad/s) and its rate α (rad/s²); zero while yaw is held.
+    pub omega: f64,
+    pub alpha: f64,
+    /// Free degrees of freedom [x, y, yaw].
+    pub free: [bool; 3],
+    /// With yaw free: position, velocity and acceleration of the centroid of the deformed shape
+    /// (m, m/s, m/s²), the body's translational state (X, V, A of the head follow from it).
+    /// With yaw held: the centroid's position only.
+    pub rc: V2,
+    pub vc: V2,
+    pub ac: V2,
+    /// Initial centroid (m): where a yaw-free body's held translation starts.
+    pub rc0: V2,
+    /// Material points for the mass distribution (one per (min(Δx, L/100))² of area, each of
+    /// mass M/N): centroid, I_c and the deformation's angular momentum.
+    pub mass_pts: Vec<V2>,
+    /// The deformed shape's inertia in the body frame at the last placement.
+    pub inertia: Inertia,
     /// Prescribed velocity of the held degrees of freedom (m/s) and its ramp time (s).
     pub velocity: V2,
     pub ramp: f64,
@@ -96,8 +122,28 @@ pub struct Body {
     /// Their integrator-weighted mean over the last step, Σ_s b_s F_s: the force whose impulse
     /// moved the body over the step (what the series reports).
     pub step_force: BodyForce,
-    /// Centroid of the deformed body in the lab (m), for the torque.
+    /// Centroid of the deformed body in the lab (m), for the torque (= `rc`).
     pub centroid: V2,
+}
+
+/// Mass distribution of the deformed shape in the body frame at one time, from the body's
+/// `mass_pts` (model.md: I_c from the density over the deformed shape).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Inertia {
+    /// Centroid q_c (m) and its first and second time derivatives (m/s, m/s²), body frame.
+    pub qc: [V2; 3],
+    /// Moment of inertia about the centroid I_c (kg m/m) and dI_c/dt (kg m/(m s)).
+    pub ic: f64,
+    pub ic_dot: f64,
+    /// d/dt of the deformation's own angular momentum about the centroid,
+    /// Σ m (q − q_c) × (q̈ − q̈_c) (N m/m = N).
+    pub h_def_dot: f64,
+}
+
+/// k̂ × v.
+#[inline]
+fn perp(v: V2) -> V2 {
+    V2::new(-v.y, v.x)
 }
 
 /// Smooth ramp ρ(t) from 0 to 1 over τ (a2's shape), its time integral and derivative.
@@ -186,6 +232,14 @@ impl Body {
             }
         }
         let shape: Vec<V2> = pts.iter().map(|&(s, n)| V2::new(s, n)).collect();
+        let dm = dx.min(l / 100.0);
+        let mass_pts: Vec<V2> = match &naca {
+            Some(n) => n.fill(dm),
+            None => fill_columns(l, dm, |_| plate_half),
+        }
+        .into_iter()
+        .map(|(s, n)| V2::new(s, n))
+        .collect();
         let x0 = V2::new(c.head[0], c.head[1]);
         let mut b = Body {
             name: c.name.clone(),
@@ -195,7 +249,15 @@ impl Body {
             undulation,
             phi: c.heading.to_radians() + PI,
             rot: (c.heading.to_radians() + PI).sin_cos(),
-            free: [c.free.contains(&Dof::X), c.free.contains(&Dof::Y)],
+            omega: 0.0,
+            alpha: 0.0,
+            free: [c.free.contains(&Dof::X), c.free.contains(&Dof::Y), c.free.contains(&Dof::Yaw)],
+            rc: x0,
+            vc: V2::zeros(),
+            ac: V2::zeros(),
+            rc0: x0,
+            mass_pts,
+            inertia: Inertia::default(),
             velocity: V2::new(c.velocity[0], c.velocity[1]),
             ramp: c.ramp,
             x0,
@@ -214,20 +276,157 @@ impl Body {
             step_force: BodyForce::default(),
             centroid: x0,
         };
+        b.inertia = b.inertia_at(0.0);
+        b.rc0 = b.x0 + b.to_lab_vec(b.inertia.qc[0]);
+        b.rc = b.rc0;
         b.prescribe(0.0);
+        b.sync(0.0);
         b
     }
 
-    /// Set the held degrees of freedom to the prescribed motion at time t.
+    /// Set the held degrees of freedom to the prescribed motion at time t: with yaw held, the
+    /// head's; with yaw free, the centroid's (a body turning about its centroid). Held yaw keeps
+    /// the heading (ω = α = 0).
     pub fn prescribe(&mut self, t: f64) {
         let (r, ri, rd) = ramp(t, self.ramp);
         for k in 0..2 {
             if !self.free[k] {
-                self.x[k] = self.x0[k] + self.velocity[k] * ri;
-                self.v[k] = self.velocity[k] * r;
-                self.a[k] = self.velocity[k] * rd;
+                let (x, v, a) = if self.free[2] { (&mut self.rc, &mut self.vc, &mut self.ac) } else { (&mut self.x, &mut self.v, &mut self.a) };
+                let start = if self.free[2] { self.rc0[k] } else { self.x0[k] };
+                x[k] = start + self.velocity[k] * ri;
+                v[k] = self.velocity[k] * r;
+                a[k] = self.velocity[k] * rd;
             }
         }
+        if !self.free[2] {
+            self.omega = 0.0;
+            self.alpha = 0.0;
+        }
+    }
+
+    /// The integrated rigid state: generalised positions, velocities and accelerations of
+    /// [x, y, φ] — the head's x, y with yaw held, the centroid's with yaw free.
+    pub fn dofs(&self) -> ([f64; 3], [f64; 3], [f64; 3]) {
+        let (x, v, a) = if self.free[2] { (self.rc, self.vc, self.ac) } else { (self.x, self.v, self.a) };
+        ([x.x, x.y, self.phi], [v.x, v.y, self.omega], [a.x, a.y, self.alpha])
+    }
+
+    /// Set the free entries of the rigid state (held ones are left to `prescribe`).
+    pub fn set_dofs(&mut self, p: [f64; 3], v: [f64; 3]) {
+        let yaw = self.free[2];
+        for k in 0..2 {
+            if self.free[k] {
+                if yaw {
+                    self.rc[k] = p[k];
+                    self.vc[k] = v[k];
+                } else {
+                    self.x[k] = p[k];
+                    self.v[k] = v[k];
+                }
+            }
+        }
+        if yaw {
+            self.phi = p[2];
+            self.omega = v[2];
+        }
+    }
+
+    /// Bring the derived state to time t: the deformed shape's inertia, the rotation, and, with
+    /// yaw free, the head's X, V, A from the centroid's state
+    /// (X = r_c − R q_c, V = v_c − ω k̂×R q_c − R q̇_c,
+    /// A = a_c − α k̂×R q_c + ω² R q_c − 2ω k̂×R q̇_c − R q̈_c); then the lab centroid.
+    pub fn sync(&mut self, t: f64) {
+        self.inertia = self.inertia_at(t);
+        self.rot = self.phi.sin_cos();
+        let [q0, q1, q2] = self.inertia.qc.map(|q| self.to_lab_vec(q));
+        if self.free[2] {
+            let (w, al) = (self.omega, self.alpha);
+            self.x = self.rc - q0;
+            self.v = self.vc - perp(q0) * w - q1;
+            self.a = self.ac - perp(q0) * al + q0 * (w * w) - perp(q1) * (2.0 * w) - q2;
+            self.centroid = self.rc;
+        } else {
+            self.centroid = self.x + q0;
+            self.rc = self.centroid;
+        }
+    }
+
+    /// Recompute what `sync` caches (rotation, inertia at time t) without touching the state:
+    /// after a checkpoint's rigid state was read back.
+    pub fn restore_cached(&mut self, t: f64) {
+        self.rot = self.phi.sin_cos();
+        self.inertia = self.inertia_at(t);
+    }
+
+    /// Accelerations of the free degrees of freedom from the last force and torque, for gravity
+    /// g (model.md eqs. 22–23; the module doc has the frame terms).
+    pub fn accelerate(&mut self, g: V2) {
+        let lin = g + self.force.f / self.mass;
+        if self.free[2] {
+            for k in 0..2 {
+                if self.free[k] {
+                    self.ac[k] = lin[k];
+                }
+            }
+            let i = &self.inertia;
+            self.alpha = (self.force.torque - i.ic_dot * self.omega - i.h_def_dot) / i.ic;
+        } else {
+            // The head moves with the centroid less the deformation's own acceleration R q̈_c
+            // (zero along x for a body symmetric about its midline, so surge is F/M).
+            let q2 = self.to_lab_vec(self.inertia.qc[2]);
+            for k in 0..2 {
+                if self.free[k] {
+                    self.a[k] = lin[k] - q2[k];
+                }
+            }
+        }
+    }
+
+    /// Inertia of the deformed shape at time t, body frame (mass M spread evenly over
+    /// `mass_pts`).
+    pub fn inertia_at(&self, t: f64) -> Inertia {
+        let n = self.mass_pts.len().max(1) as f64;
+        let m = self.mass / n;
+        let pts: Vec<(V2, V2, V2)> = self
+            .mass_pts
+            .iter()
+            .map(|p| match &self.undulation {
+                Some(u) => u.point(p.x, p.y, t),
+                None => (*p, V2::zeros(), V2::zeros()),
+            })
+            .collect();
+        let mut qc = [V2::zeros(); 3];
+        for (q, q1, q2) in &pts {
+            qc[0] += q;
+            qc[1] += q1;
+            qc[2] += q2;
+        }
+        let qc = qc.map(|q| q / n);
+        let (mut ic, mut ic_dot, mut h_def_dot) = (0.0, 0.0, 0.0);
+        for (q, q1, q2) in &pts {
+            let (d, d1, d2) = (q - qc[0], q1 - qc[1], q2 - qc[2]);
+            ic += m * d.norm_squared();
+            ic_dot += 2.0 * m * d.dot(&d1);
+            h_def_dot += m * (d.x * d2.y - d.y * d2.x);
+        }
+        Inertia { qc, ic, ic_dot, h_def_dot }
+    }
+
+    /// Angular momentum about the centroid of the body's mass points at time t (N m s/m),
+    /// H = Σ m (r − r_c) × (v − v_c), from their lab velocities (a check of the yaw dynamics).
+    pub fn angular_momentum(&self, t: f64) -> f64 {
+        let m = self.mass / self.mass_pts.len().max(1) as f64;
+        let pv: Vec<(V2, V2)> = self.mass_pts.iter().map(|&p| {
+            let (x, v, _) = self.material_point(p, t);
+            (x, v)
+        }).collect();
+        let n = pv.len().max(1) as f64;
+        let rc = pv.iter().map(|p| p.0).sum::<V2>() / n;
+        let vc = pv.iter().map(|p| p.1).sum::<V2>() / n;
+        pv.iter().map(|(x, v)| {
+            let (d, w) = (x - rc, v - vc);
+            m * (d.x * w.y - d.y * w.x)
+        }).sum()
     }
 
     /// Rotation body → lab.
@@ -275,19 +474,24 @@ impl Body {
         self.material_point(self.mat[k], t)
     }
 
-    /// Lab centroid of the deformed shape at time t (m).
-    pub fn centroid_at(&self, t: f64) -> V2 {
-        let c: V2 = self.shape.iter().map(|&m| self.material_point(m, t).0).sum();
-        c / self.shape.len().max(1) as f64
-    }
-
-    /// Lab position, velocity and acceleration of material point m = (s, n) at time t.
+    /// Lab position, velocity and acceleration of material point m = (s, n) at time t, with the
+    /// frame's current X, V, A, φ, ω, α: r = X + Rq, v = V + Rq̇ + ω k̂×Rq,
+    /// a = A + Rq̈ + α k̂×Rq − ω² Rq + 2ω k̂×Rq̇.
     pub fn material_point(&self, m: V2, t: f64) -> (V2, V2, V2) {
         let (q, qv, qa) = match &self.undulation {
             Some(u) => u.point(m.x, m.y, t),
             None => (m, V2::zeros(), V2::zeros()),
         };
-        (self.x + self.to_lab_vec(q), self.v + self.to_lab_vec(qv), self.a + self.to_lab_vec(qa))
+        let (rq, rv, ra) = (self.to_lab_vec(q), self.to_lab_vec(qv), self.to_lab_vec(qa));
+        let (w, al) = (self.omega, self.alpha);
+        if w == 0.0 && al == 0.0 {
+            return (self.x + rq, self.v + rv, self.a + ra);
+        }
+        (
+            self.x + rq,
+            self.v + rv + perp(rq) * w,
+            self.a + ra + perp(rq) * al - rq * (w * w) + perp(rv) * (2.0 * w),
+        )
     }
 
     /// The closed, deformed outline in the lab at time t: `n` points along each side.
