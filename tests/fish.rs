@@ -255,15 +255,11 @@ fn a_turning_body_moves_its_ghosts_with_the_rotation() {
     }
 }
 
-#[test]
-fn an_undulating_body_in_a_vacuum_keeps_zero_momentum() {
-    // Free in x, y and yaw with no fluid force or torque, integrated with the solver's RK4 weights:
-    // the centroid must not move and the angular momentum about it, computed from the mass points'
-    // lab velocities, must stay zero — the yaw recoil I_c ω = −Σ m (q − q_c) × (q̇ − q̇_c), with
-    // İ_c in the balance. Measured (fish.toml's body, Δt = T/400, two periods): max |H| = 1.1e-11
-    // against the deformation's own max |Σ m d × ḋ| = 0.102 N m s/m, recoil up to |ω| = 1.19 rad/s;
-    // without the İ_c ω term |H| reaches 2.6e-4 and the test fails.
-    let case = load("cases/fish.toml", &["bodies[0].free=[\"x\", \"y\", \"yaw\"]"]);
+/// fish.toml's body with `free` dofs and no fluid force or torque, integrated over two periods
+/// with the solver's RK4 weights (Δt = T/400): (max |H| about the centroid, max |H − I_c ω| (the
+/// deformation's own), max |ω|, max distance the lab centroid of the mass points moved).
+fn in_a_vacuum(free: &str) -> (f64, f64, f64, f64) {
+    let case = load("cases/fish.toml", &[&format!("bodies[0].free={free}")]);
     let (_, bodies) = deltafish::setup::particles_and_bodies(&case);
     let mut b = bodies[0].clone();
     let g = deltafish::V2::zeros();
@@ -271,9 +267,12 @@ fn an_undulating_body_in_a_vacuum_keeps_zero_momentum() {
     let dt = 2.0 * period / n as f64;
     let (ca, cb) = ([0.0, 0.5, 0.5, 1.0], [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0]);
     let (mut h_worst, mut w_max, mut h_def_max, mut rc_off) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-    let rc0 = b.rc;
+    let centroid = |b: &deltafish::body::Body, t: f64| {
+        b.mass_pts.iter().map(|&m| b.material_point(m, t).0).sum::<deltafish::V2>() / b.mass_pts.len() as f64
+    };
     let mut t = 0.0;
     b.sync(t);
+    let rc0 = centroid(&b, t);
     for _ in 0..n {
         let (p0, v0, _) = b.dofs();
         let (mut pa, mut va) = (p0, v0);
@@ -295,16 +294,32 @@ fn an_undulating_body_in_a_vacuum_keeps_zero_momentum() {
         b.sync(t);
         b.accelerate(g);
         let h = b.angular_momentum(t);
-        let h_def = h - b.inertia.ic * b.omega;
         h_worst = h_worst.max(h.abs());
-        h_def_max = h_def_max.max(h_def.abs());
+        h_def_max = h_def_max.max((h - b.inertia.ic * b.omega).abs());
         w_max = w_max.max(b.omega.abs());
-        rc_off = rc_off.max((b.rc - rc0).norm());
+        rc_off = rc_off.max((centroid(&b, t) - rc0).norm());
     }
-    eprintln!("vacuum: max |H| {h_worst:.3e}, max |H_def| {h_def_max:.3e} N m s/m, max |ω| {w_max:.4} rad/s, centroid moved {rc_off:.2e} m");
-    assert!(w_max > 0.05, "the body recoils in yaw: max |ω| = {w_max}");
-    assert!(h_worst < 1e-6 * h_def_max, "angular momentum {h_worst:e} vs the deformation's {h_def_max:e}");
-    assert!(rc_off < 1e-12, "centroid moved {rc_off:e} m");
+    eprintln!("vacuum, free {free}: max |H| {h_worst:.3e}, max |H_def| {h_def_max:.3e} N m s/m, max |ω| {w_max:.4} rad/s, centroid moved {rc_off:.2e} m");
+    (h_worst, h_def_max, w_max, rc_off)
+}
+
+#[test]
+fn an_undulating_body_in_a_vacuum_keeps_zero_momentum() {
+    // Free in x, y and yaw with no fluid: the centroid must not move and the angular momentum
+    // about it, from the mass points' lab velocities, must stay zero — the yaw recoil
+    // I_c ω = −Σ m (q − q_c) × (q̇ − q̇_c), with İ_c in the balance. Measured: max |H| = 1.1e-11
+    // against the deformation's own max |Σ m d × ḋ| = 0.102 N m s/m, recoil up to |ω| = 1.19 rad/s;
+    // without the İ_c ω term |H| reaches 2.6e-4 and the test fails.
+    let (h, h_def, w, rc) = in_a_vacuum("[\"x\", \"y\", \"yaw\"]");
+    assert!(w > 0.05, "the body recoils in yaw: max |ω| = {w}");
+    assert!(h < 1e-6 * h_def, "angular momentum {h:e} vs the deformation's {h_def:e}");
+    assert!(rc < 1e-9, "centroid moved {rc:e} m");
+    // Yaw held, free in x and y: the head moves so that the centroid stays (A = −R q̈_c).
+    // Measured: the centroid moves 8.4e-13 m; with A = F/M alone (the head, not the centroid,
+    // obeying Newton) it moves 3.0 mm and the test fails.
+    let (_, _, w, rc) = in_a_vacuum("[\"x\", \"y\"]");
+    assert_eq!(w, 0.0);
+    assert!(rc < 1e-9, "centroid moved {rc:e} m with yaw held");
 }
 
 #[test]
