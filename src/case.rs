@@ -302,6 +302,13 @@ pub struct Discretisation {
     /// 0, 0.01, 0.02, 0.05, 0.1, 0.15 in `deltafish bench`, README: Speed).
     #[serde(default = "d_skin")]
     pub skin: f64,
+    /// Fluid particles of the initial lattice closer than this to a body's outline are removed
+    /// (× Δx, –), default 0: only those inside the outline go. The first fluid layer then lies
+    /// on average Δx/2 off the outline, where the body's ghosts (Δx/2 inside it) expect it;
+    /// clearing Δx/2 (the earlier rule) left it at ≈ Δx and a still foil felt 7 % (L/Δx = 50) to
+    /// 14 % (25) too much buoyancy (README, "The fish").
+    #[serde(default)]
+    pub body_clearance: f64,
 }
 
 fn d_h_over_dx() -> f64 {
@@ -666,6 +673,9 @@ impl Case {
         let dx = self.discretisation.dx;
         pos("discretisation.dx", dx, "m")?;
         pos("discretisation.h_over_dx", self.discretisation.h_over_dx, "–")?;
+        if !(self.discretisation.body_clearance.is_finite() && (0.0..=2.0).contains(&self.discretisation.body_clearance)) {
+            return Err(err("discretisation.body_clearance", self.discretisation.body_clearance, "must lie in [0, 2] (× Δx)"));
+        }
         if !(0.5..=4.0).contains(&self.discretisation.h_over_dx) {
             return Err(err("discretisation.h_over_dx", self.discretisation.h_over_dx, "must lie in [0.5, 4]"));
         }

@@ -66,27 +66,26 @@ pub fn particles(case: &Case) -> Particles {
     particles_and_bodies(case).0
 }
 
-/// The particles of a case and its bodies: fluid (minus what lies inside a body or within Δx/2
-/// of its filled outline), then wall ghosts, then each body's ghosts.
+/// The particles of a case and its bodies: fluid (minus what lies inside a body's outline or
+/// within `discretisation.body_clearance` of it), then wall ghosts, then each body's ghosts.
 pub fn particles_and_bodies(case: &Case) -> (Particles, Vec<Body>) {
     let fluid = fluid_particles(case);
     let dx = case.discretisation.dx;
     let mut bodies: Vec<Body> = case.bodies.iter().map(|b| Body::from_cfg(b, case.fluid.rho0, dx, 2.0 * case.discretisation.h_over_dx * dx)).collect();
     let mut parts = Particles::default();
     let ghosts: Vec<Vec<(V2, V2, V2)>> = bodies.iter().map(|b| (0..b.mat.len()).map(|k| b.ghost(k, 0.0)).collect()).collect();
-    // The filled outline (not the side layers, which reach into the fluid beyond a thin part).
-    let shapes: Vec<Vec<V2>> = bodies.iter().map(|b| b.shape.iter().map(|&m| b.material_point(m, 0.0).0).collect()).collect();
+    let clearance = case.discretisation.body_clearance * dx;
+    let outlines: Vec<Vec<V2>> = bodies.iter().map(|b| b.outline(0.0, 400)).collect();
     for i in 0..fluid.len() {
         let x = fluid.x[i];
-        let clear = bodies.iter().zip(&shapes).all(|(b, g)| {
+        let clear = bodies.iter().zip(&outlines).all(|(b, outline)| {
             let q = b.to_body(x);
-            let (lo, hi) = b.frame_box(dx);
+            let (lo, hi) = b.frame_box(dx + clearance);
             if q.x < lo.x || q.x > hi.x || q.y < lo.y || q.y > hi.y {
                 return true;
             }
-            // Inside the outline grown by Δx/2 (the tail's thin edge has no fill points of its own).
-            let inside = (0.0..=b.length).contains(&q.x) && (q.y - b.midline(q.x, 0.0)).abs() < b.half_thickness(q.x) + 0.499 * dx;
-            !inside && g.iter().all(|gx| (gx - x).norm() >= 0.5 * dx)
+            let inside = (0.0..=b.length).contains(&q.x) && (q.y - b.midline(q.x, 0.0)).abs() < b.half_thickness(q.x);
+            !inside && (clearance == 0.0 || outline.windows(2).all(|w| segment_distance(x, w[0], w[1]) >= clearance))
         });
         if clear {
             parts.push(Kind::Fluid, x, fluid.u[i], fluid.rho[i], fluid.p[i], fluid.m[i]);
@@ -193,4 +192,12 @@ pub fn add_walls(case: &Case, parts: &mut Particles) {
             parts.no_slip[i] = no_slip;
         }
     }
+}
+
+/// Distance from p to the segment a–b (m).
+fn segment_distance(p: V2, a: V2, b: V2) -> f64 {
+    let ab = b - a;
+    let l2 = ab.norm_squared();
+    let t = if l2 > 0.0 { ((p - a).dot(&ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    (p - (a + ab * t)).norm()
 }

@@ -325,7 +325,8 @@ fn an_undulating_body_in_a_vacuum_keeps_zero_momentum() {
 #[test]
 fn the_fish_accelerates_head_first_from_rest() {
     // fish.toml at its default L/Δx = 25 for four periods. Measured (cycle-mean surge speed,
-    // periods 1–4): 0.066, 0.266, 0.349, 0.339 m/s, head first (+x), the head 0.283 m forward.
+    // periods 1–4): 0.071, 0.287, 0.370, 0.399 m/s, head first (+x), the head 0.313 m forward
+    // (0.066, 0.266, 0.349, 0.339 and 0.283 m with the fluid cleared Δx/2 round the body).
     // (0.069, 0.323, 0.485, 0.562 before the ghosts could pull, when the body felt no suction;
     // 0.066, 0.280, 0.379, 0.399 with the ghosts pulling but output refreshing the classes.)
     let case = load("cases/fish.toml", &["time.t_end=1.112"]);
@@ -339,20 +340,20 @@ fn the_fish_accelerates_head_first_from_rest() {
     assert_eq!(v.len(), 4);
     assert!(v[0] > 0.0 && v[1] > v[0] && v[2] > v[1], "accelerates head first: {v:?}");
     assert!(fx[0] > 0.0 && fx[1] > 0.0, "thrust while accelerating: {fx:?}");
-    assert!(v[3] > 0.25 && v[3] < 0.6, "period-4 speed {:.3} m/s (measured 0.339)", v[3]);
+    assert!(v[3] > 0.25 && v[3] < 0.6, "period-4 speed {:.3} m/s (measured 0.399)", v[3]);
     let x = s.last("body.fish.x").unwrap();
-    assert!(x > 0.74 + 0.2, "the head moved forward to {x:.3} m (measured 1.023)");
+    assert!(x > 0.74 + 0.2, "the head moved forward to {x:.3} m (measured 1.053)");
     std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
 fn a_fish_free_to_recoil_swims_with_a_bounded_yaw() {
     // fish.toml free in x, y and yaw (two periods, L/Δx = 25): the fluid's torque turns the body
-    // about its centroid. Measured: max |θ| 0.065 rad, max |ω| 1.50 rad/s (in a vacuum the same
+    // about its centroid. Measured: max |θ| 0.058 rad, max |ω| 1.40 rad/s (in a vacuum the same
     // undulation recoils at up to 1.19 rad/s: the fluid pushing back on the tail adds to the
-    // recoil, as in Lighthill's theory), cycle-mean head speed 0.011 then 0.059 m/s (surge only:
-    // 0.066, 0.266). With the torque's sign flipped the yaw runs away and the run blows up at
-    // t = 0.077 s.
+    // recoil), cycle-mean head speed 0.015 then 0.059 m/s (surge only: 0.071, 0.287). With the
+    // torque's sign flipped the yaw runs away and the run blows up at t = 0.077 s (measured with
+    // the earlier Δx/2 fluid clearance, as were 0.065 rad and 1.50 rad/s).
     let case = load("cases/fish.toml", &["time.t_end=0.556", "bodies[0].free=[\"x\", \"y\", \"yaw\"]"]);
     let dir = std::env::temp_dir().join(format!("deltafish-yaw-{}", std::process::id()));
     let opts = deltafish::run::Options { out_dir: Some(dir.clone()), progress: false, max_steps: None };
@@ -364,20 +365,20 @@ fn a_fish_free_to_recoil_swims_with_a_bounded_yaw() {
     let omega = rows.iter().map(|r| r[col("body.fish.omega")].abs()).fold(0.0, f64::max);
     let v = cycle_means(&dir, "body.fish.vx", 0.278);
     eprintln!("free yaw: max |θ| {theta:.4} rad, max |ω| {omega:.3} rad/s, cycle-mean vx {v:?}");
-    assert!(theta > 0.01 && theta < 0.2, "max |θ| = {theta:.4} rad (measured 0.065)");
-    assert!(omega > 0.5 && omega < 3.0, "max |ω| = {omega:.3} rad/s (measured 1.50)");
+    assert!(theta > 0.01 && theta < 0.2, "max |θ| = {theta:.4} rad (measured 0.058)");
+    assert!(omega > 0.5 && omega < 3.0, "max |ω| = {omega:.3} rad/s (measured 1.40)");
     assert!(v[0] > 0.0 && v[1] > v[0], "head first: {v:?}");
     std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
 fn a_still_foil_feels_its_buoyancy_and_no_sideways_force() {
-    // foil_still.toml at L/Δx = 25 (closed tank, so no sloshing rocks the force): the Δt-weighted
-    // mean force over 0.5–1.5 s. Measured: Fy/(ρ0 g A) = 1.139 (README has L/Δx = 50 and 100),
-    // Fx/(ρ0 g A) = −0.0021. The excess falls with Δx (with the earlier push-only wall form the fluid settled about 0.13 Δx off the
-    // outline, so the displaced area is too big by that strip); issue 5's 3 % is not met at
-    // these resolutions, so this guards what the code does: within 15 %, and |Fx| < 1 %.
-    let case = load("cases/foil_still.toml", &["discretisation.dx=0.0148"]);
+    // foil_still.toml at its default L/Δx = 50 (closed tank, so no sloshing rocks the force): the
+    // Δt-weighted mean force over 0.5–1.5 s. Issue 5: Fy within 3 % of ρ0 g A, |Fx| < 1 % of it.
+    // Measured: Fy/(ρ0 g A) = 1.018 (1.024 over 0.5–3 s), Fx/(ρ0 g A) = 0.0025. With the fluid
+    // cleared Δx/2 round the outline at the start (the earlier rule) the first layer stayed
+    // ≈ 0.63 Δx off instead of Δx/2 and Fy was 7 % too high (1.072; 1.141 at L/Δx = 25, now 1.081).
+    let case = load("cases/foil_still.toml", &[]);
     let dir = std::env::temp_dir().join(format!("deltafish-buoyancy-{}", std::process::id()));
     let opts = deltafish::run::Options { out_dir: Some(dir.clone()), progress: false, max_steps: None };
     let s = deltafish::run::run(&case, &opts).unwrap();
@@ -386,7 +387,7 @@ fn a_still_foil_feels_its_buoyancy_and_no_sideways_force() {
     let fx = window_mean(&dir, "body.foil.fx", 0.5, f64::INFINITY);
     let b = 1000.0 * 9.81 * 0.08221 * 0.37 * 0.37;
     eprintln!("Fy/(ρ0 g A) = {:.4}, Fx/(ρ0 g A) = {:.4}", fy / b, fx / b);
-    assert!((fy / b - 1.0).abs() < 0.15, "buoyancy {:.4} of ρ0 g A", fy / b);
+    assert!((fy / b - 1.0).abs() < 0.03, "buoyancy {:.4} of ρ0 g A", fy / b);
     assert!((fx / b).abs() < 0.01, "sideways force {:.4} of ρ0 g A", fx / b);
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -76,6 +76,8 @@ fn the_fish_restarts_bit_for_bit() {
 #[test]
 fn a_fish_free_in_yaw_restarts_bit_for_bit() {
     // The rigid state of a turning body (centroid, heading, ω, α) goes through the checkpoint.
+    // At L/Δx = 25: at 20, free in x, y and yaw at once, the explicit coupling of this light body
+    // runs away at t ≈ 0.02 s (README, "Recoil").
     restart_is_exact(
         "fish-yaw",
         "cases/fish.toml",
@@ -83,7 +85,7 @@ fn a_fish_free_in_yaw_restarts_bit_for_bit() {
             "time.t_end=0.1112",
             "output.every=0.0278",
             "output.checkpoint_every=0.0556",
-            "discretisation.dx=0.0185",
+            "discretisation.dx=0.0148",
             "bodies[0].free=[\"x\", \"y\", \"yaw\"]",
         ],
         &["series.csv", "bodies.csv"],

@@ -114,9 +114,6 @@ pub struct Body {
     /// Side of the midline whose fluid sees the ghost: ±1 where the cut acts (s ≥ x_cut), 0 (both)
     /// ahead of it.
     pub side: Vec<i8>,
-    /// Material points filling the outline (one per Δx² of area): the body's shape, for its
-    /// centroid.
-    pub shape: Vec<V2>,
     /// Force, torque and power at the last right-hand side.
     pub force: BodyForce,
     /// Their integrator-weighted mean over the last step, Σ_s b_s F_s: the force whose impulse
@@ -231,7 +228,6 @@ impl Body {
                 }
             }
         }
-        let shape: Vec<V2> = pts.iter().map(|&(s, n)| V2::new(s, n)).collect();
         let dm = dx.min(l / 100.0);
         let mass_pts: Vec<V2> = match &naca {
             Some(n) => n.fill(dm),
@@ -271,7 +267,6 @@ impl Body {
             first: 0,
             mat,
             side,
-            shape,
             force: BodyForce::default(),
             step_force: BodyForce::default(),
             centroid: x0,
