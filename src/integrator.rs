@@ -55,11 +55,18 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
         v.extend_from_slice(&s.parts.rho[..nf]);
     }
 
-    // Bodies: rigid state ([x, y, φ] and its rates, `Body::dofs`) integrated with the same tableau from the forces of each stage
-    // (model.md eqs. 22–23, the paper's parallel staggered coupling); ghosts are placed at each
-    // stage's time with the acceleration of the stage before.
+    // Bodies: rigid state ([x, y, φ] and its rates, `Body::dofs`) integrated with the same
+    // tableau from the forces of each stage (model.md eqs. 22–23, the paper's parallel staggered
+    // coupling); ghosts are placed at each stage's time with the acceleration of the stage before.
     let t0 = s.t;
-    let b0: Vec<([f64; 3], [f64; 3])> = s.bodies.iter().map(|b| (b.dofs().0, b.dofs().1)).collect();
+    let b0: Vec<([f64; 3], [f64; 3])> = s
+        .bodies
+        .iter()
+        .map(|b| {
+            let (p, v, _) = b.dofs();
+            (p, v)
+        })
+        .collect();
     let (a_max, i_amax) = s.rhs();
     s.body_forces();
     s.body_accelerations();

@@ -75,7 +75,8 @@ pub fn particles_and_bodies(case: &Case) -> (Particles, Vec<Body>) {
     let mut parts = Particles::default();
     let ghosts: Vec<Vec<(V2, V2, V2)>> = bodies.iter().map(|b| (0..b.mat.len()).map(|k| b.ghost(k, 0.0)).collect()).collect();
     let clearance = case.discretisation.body_clearance * dx;
-    let outlines: Vec<Vec<V2>> = bodies.iter().map(|b| b.outline(0.0, 400)).collect();
+    // The outlines, only for a clearance (with none, "outside the outline" is the whole test).
+    let outlines: Vec<Vec<V2>> = bodies.iter().map(|b| if clearance > 0.0 { b.outline(0.0, 400) } else { Vec::new() }).collect();
     for i in 0..fluid.len() {
         let x = fluid.x[i];
         let clear = bodies.iter().zip(&outlines).all(|(b, outline)| {
@@ -85,7 +86,7 @@ pub fn particles_and_bodies(case: &Case) -> (Particles, Vec<Body>) {
                 return true;
             }
             let inside = (0.0..=b.length).contains(&q.x) && (q.y - b.midline(q.x, 0.0)).abs() < b.half_thickness(q.x);
-            !inside && (clearance == 0.0 || outline.windows(2).all(|w| segment_distance(x, w[0], w[1]) >= clearance))
+            !inside && outline.windows(2).all(|w| segment_distance(x, w[0], w[1]) >= clearance)
         });
         if clear {
             parts.push(Kind::Fluid, x, fluid.u[i], fluid.rho[i], fluid.p[i], fluid.m[i]);

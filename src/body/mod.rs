@@ -331,8 +331,7 @@ impl Body {
     /// (X = r_c − R q_c, V = v_c − ω k̂×R q_c − R q̇_c,
     /// A = a_c − α k̂×R q_c + ω² R q_c − 2ω k̂×R q̇_c − R q̈_c); then the lab centroid.
     pub fn sync(&mut self, t: f64) {
-        self.inertia = self.inertia_at(t);
-        self.rot = self.phi.sin_cos();
+        self.restore_cached(t);
         let [q0, q1, q2] = self.inertia.qc.map(|q| self.to_lab_vec(q));
         if self.free[2] {
             let (w, al) = (self.omega, self.alpha);
@@ -346,8 +345,8 @@ impl Body {
         }
     }
 
-    /// Recompute what `sync` caches (rotation, inertia at time t) without touching the state:
-    /// after a checkpoint's rigid state was read back.
+    /// Recompute what `sync` caches (rotation, inertia at time t) without touching the state
+    /// (also after a checkpoint's rigid state was read back).
     pub fn restore_cached(&mut self, t: f64) {
         self.rot = self.phi.sin_cos();
         self.inertia = self.inertia_at(t);
@@ -411,17 +410,23 @@ impl Body {
     /// H = Σ m (r − r_c) × (v − v_c), from their lab velocities (a check of the yaw dynamics).
     pub fn angular_momentum(&self, t: f64) -> f64 {
         let m = self.mass / self.mass_pts.len().max(1) as f64;
-        let pv: Vec<(V2, V2)> = self.mass_pts.iter().map(|&p| {
-            let (x, v, _) = self.material_point(p, t);
-            (x, v)
-        }).collect();
+        let pv: Vec<(V2, V2)> = self
+            .mass_pts
+            .iter()
+            .map(|&p| {
+                let (x, v, _) = self.material_point(p, t);
+                (x, v)
+            })
+            .collect();
         let n = pv.len().max(1) as f64;
         let rc = pv.iter().map(|p| p.0).sum::<V2>() / n;
         let vc = pv.iter().map(|p| p.1).sum::<V2>() / n;
-        pv.iter().map(|(x, v)| {
-            let (d, w) = (x - rc, v - vc);
-            m * (d.x * w.y - d.y * w.x)
-        }).sum()
+        pv.iter()
+            .map(|(x, v)| {
+                let (d, w) = (x - rc, v - vc);
+                m * (d.x * w.y - d.y * w.x)
+            })
+            .sum()
     }
 
     /// Rotation body → lab.
