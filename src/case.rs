@@ -176,6 +176,35 @@ pub struct BodyCfg {
     /// where the explicit loop runs away at L/Δx = 20: README "Recoil"), else `explicit`.
     #[serde(default)]
     pub coupling: Option<Coupling>,
+    /// Which pressure the body's force (eq. 20) is summed over: `ambient` (default) or `none`
+    /// (`PressureReference`).
+    #[serde(default = "d_pressure_reference")]
+    pub pressure_reference: PressureReference,
+}
+
+/// The pressure a body's force is summed over (`bodies.pressure_reference`).
+///
+/// A uniform pressure exerts no force on a closed body, and the hydrostatic one ρ0 g·x exactly
+/// the buoyancy −ρ0 g A (divergence theorem), neither any torque about its centroid r_c; eq. 20's
+/// sum over fluid–ghost pairs does not reproduce that with disordered particles. Measured at
+/// L/Δx = 25 (session 8): a uniform 1 Pa pushes the swimming fish back by 0.019 N/m (column
+/// `fx_per_pa`), so the ≈ 400 Pa the closed tank's mean pressure drifts to over ten periods
+/// (c0 = 10 m/s; 1.3 kPa at c0 = 40) was a drag of 7.6 N/m (22 N/m) — more than the fish's
+/// friction drag; at rest at 0.74 m depth the raw sum gives 1.31 of the buoyancy and pushes the
+/// fish back by 0.69 of it. The fluid's own equations are not changed.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PressureReference {
+    /// Sum eq. 20 over p − p̂, p̂(x) = a + ρ0 g·(x − r_c) with a the volume-weighted mean of
+    /// p − ρ0 g·(x − r_c) over the fluid round the body (its frame box grown by 2h), and add
+    /// p̂'s exact force −A ρ0 g and power A ρ0 g·v_c.
+    Ambient,
+    /// Sum eq. 20 over the pressure as it is.
+    None,
+}
+
+fn d_pressure_reference() -> PressureReference {
+    PressureReference::Ambient
 }
 
 /// Coupling of a body's free degrees of freedom to its ghosts' pressure (`bodies.coupling`).

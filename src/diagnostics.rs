@@ -62,7 +62,7 @@ pub fn body_columns(name: &str) -> Vec<Column> {
 }
 
 /// (quantity, unit) of each body column, in order.
-pub const BODY_QUANTITIES: [(&str, &str); 12] = [
+pub const BODY_QUANTITIES: [(&str, &str); 13] = [
     ("x", "m"),
     ("y", "m"),
     ("vx", "m/s"),
@@ -75,10 +75,11 @@ pub const BODY_QUANTITIES: [(&str, &str); 12] = [
     ("fx_pressure", "N/m"),
     ("fx_viscous", "N/m"),
     ("power", "W/m"),
+    ("fx_per_pa", "m"),
 ];
 
 /// One body's values, in the order of `BODY_QUANTITIES` (forces: the mean over the last step).
-pub fn body_values(b: &crate::body::Body) -> [f64; 12] {
+pub fn body_values(b: &crate::body::Body) -> [f64; 13] {
     let f = &b.step_force;
     [
         b.x.x,
@@ -93,6 +94,7 @@ pub fn body_values(b: &crate::body::Body) -> [f64; 12] {
         f.f_pressure.x,
         f.f_viscous.x,
         f.power,
+        f.per_pa.x,
     ]
 }
 

@@ -163,6 +163,28 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
     Ok(())
 }
 
+/// Which closed sides of the domain ([[left, right], [bottom, top]]) point x lies beyond.
+pub fn faces_past(s: &Solver, x: V2) -> [[bool; 2]; 2] {
+    let d = &s.domain;
+    let any_wall = s.params.closed.iter().flatten().any(|&c| c);
+    let closed = |k: usize, side: usize| !d.periodic[k] && (!any_wall || s.params.closed[k][side]);
+    std::array::from_fn(|k| [closed(k, 0) && x[k] < d.min[k], closed(k, 1) && x[k] > d.max[k]])
+}
+
+/// The closed sides each body's ghosts lie beyond, [[left, right], [bottom, top]] (at the start:
+/// `Solver::body_faces_at_start`).
+pub fn body_faces(s: &Solver) -> Vec<[[bool; 2]; 2]> {
+    s.bodies
+        .iter()
+        .map(|b| {
+            b.range().fold([[false; 2]; 2], |acc, g| {
+                let f = faces_past(s, s.parts.x[g]);
+                std::array::from_fn(|k| [acc[k][0] || f[k][0], acc[k][1] || f[k][1]])
+            })
+        })
+        .collect()
+}
+
 /// Stop on NaN/∞, or a fluid particle more than the kernel support outside a side of the domain
 /// that is closed by a wall, alongside that wall (through an open side, e.g. a tank's open top, a
 /// splash may fly above the walls — measured: a spray particle of `dam_break` at 5.1 H at
@@ -194,6 +216,23 @@ pub fn check_finite(s: &Solver) -> Result<(), BlowUp> {
             format!("has a non-finite state: x = ({:e}, {:e}), u = ({:e}, {:e}), ρ = {:e}", x.x, x.y, u.x, u.y, r)
         };
         return Err(BlowUp { step: s.step, t: s.t, id: s.parts.id[i], what });
+    }
+    // A body whose ghost passes the face of a closed side has run into that wall: the two ghost
+    // sets overlap and the fluid between them is gone (measured: the fish at c0 = 40 m/s swam
+    // through the far wall of its 8 L tank in period 9, and the run went on). Faces a body was
+    // already past at the start (a plate held across a channel) are its own business.
+    let sides = [["left", "right"], ["bottom", "top"]];
+    for (b, body) in s.bodies.iter().enumerate() {
+        let start = s.body_faces_at_start.get(b).copied().unwrap_or_default();
+        let new_face = |x: V2| faces_past(s, x).into_iter().flatten().zip(start.iter().flatten()).position(|(now, before)| now && !before);
+        if let Some((g, f)) = body.range().into_par_iter().find_map_first(|g| new_face(s.parts.x[g]).map(|f| (g, f))) {
+            let x = s.parts.x[g];
+            let what = format!(
+                "(a ghost of body `{}`) at ({:.4e}, {:.4e}) m is past the {} wall: the body ran into it (a larger tank, `domain.max`, or an earlier `time.t_end`)",
+                body.name, x.x, x.y, sides[f / 2][f % 2]
+            );
+            return Err(BlowUp { step: s.step, t: s.t, id: s.parts.id[g], what });
+        }
     }
     Ok(())
 }

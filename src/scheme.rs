@@ -109,6 +109,31 @@ fn rhs_fluid_block<const V: usize>(
     }
 }
 
+/// The ambient level a (Pa) of the reference p̂(x) = a + ρ0 g·(x − r_c) round `body`: the
+/// volume-weighted mean of p − ρ0 g·(x − r_c) over the fluid particles now inside its
+/// body-frame box grown by the kernel support `margin` (which holds every particle that
+/// interacts with it; from the current positions, not the cut mask of the last neighbour
+/// rebuild, so that a resumed run uses the same set); 0 with none there.
+/// `bodies.pressure_reference = "ambient"` (`case::PressureReference`).
+fn ambient_pressure(parts: &Particles, vol: &[f64], body: &Body, margin: f64, rho0_g: V2) -> f64 {
+    let rc = body.centroid;
+    let (lo, hi) = body.frame_box(margin);
+    let (sv, svp) = (0..parts.n_fluid)
+        .into_par_iter()
+        .with_min_len(1024)
+        .filter(|&i| {
+            let q = body.to_body(parts.x[i]);
+            q.x >= lo.x && q.x <= hi.x && q.y >= lo.y && q.y <= hi.y
+        })
+        .map(|i| (vol[i], vol[i] * (parts.p[i] - rho0_g.dot(&(parts.x[i] - rc)))))
+        .reduce(|| (0.0, 0.0), |a, c| (a.0 + c.0, a.1 + c.1));
+    if sv > 0.0 {
+        svp / sv
+    } else {
+        0.0
+    }
+}
+
 /// The right-hand side's pair loop (`Solver::rhs_pairs`).
 struct RhsPass<'a, const V: usize> {
     ctx: PairCtx<'a>,
@@ -378,6 +403,9 @@ pub struct Solver {
     /// Per ghost (index i − n_fluid), s_g = −∂p_g/∂a_g from the last extrapolation (kg/m²;
     /// `wall::adami2012`): the implicit body coupling's Jacobian.
     pub(crate) ghost_s: Vec<V2>,
+    /// The closed sides each body's ghosts lay beyond when it was built (a plate across a
+    /// channel); passing any other stops the run (`integrator::check_finite`).
+    pub(crate) body_faces_at_start: Vec<[[bool; 2]; 2]>,
     /// Work arrays kept between calls (their memory is reused, not reallocated).
     pub(crate) work: Work,
 }
@@ -434,9 +462,11 @@ impl Solver {
             cut_mask: Vec::new(),
             t_stage: 0.0,
             ghost_s: Vec::new(),
+            body_faces_at_start: Vec::new(),
             work: Work::default(),
         };
         s.place_bodies(0.0);
+        s.body_faces_at_start = crate::integrator::body_faces(&s);
         s.rebuild_neighbours(true);
         // Classes (and λ, normals) of the initial state: the pressure term needs them.
         s.surface(None);
@@ -565,6 +595,10 @@ impl Solver {
             let range = body.range();
             let rc = body.centroid;
             let implicit = body.implicit;
+            // p̂(x) = a + ρ0 g·(x − r_c) (`PressureReference::Ambient`), else 0.
+            let pg = if body.ambient_reference { self.params.gravity * self.params.eos.rho0 } else { V2::zeros() };
+            let pa = if body.ambient_reference { ambient_pressure(parts, vol, body, self.params.kernel.support(), pg) } else { 0.0 };
+            let phat = |x: V2| pa + pg.dot(&(x - rc));
             let per: Vec<(BodyForce, [[f64; 3]; 3])> = (0..nf)
                 .into_par_iter()
                 .with_min_len(256)
@@ -572,6 +606,10 @@ impl Solver {
                 .map(|i| {
                     let (pi, ui) = (parts.p[i], parts.u[i]);
                     let interior = parts.class[i] == SurfaceClass::Interior;
+                    // Eq. 10's form is the one the fluid particle takes (from its own pressure);
+                    // the pressures are those less p̂.
+                    let sum_form = momentum::sum_form(pi, interior);
+                    let pi_r = pi - phat(parts.x[i]);
                     let mut f = BodyForce::default();
                     let mut jac = [[0.0; 3]; 3];
                     ctx.pairs(i, nl.of(i), |j, d, r, fw| {
@@ -579,7 +617,9 @@ impl Solver {
                             return;
                         }
                         let gw = d * fw;
-                        let (f_ij, visc) = momentum_pair_terms(parts, nf, k_mu, pi, ui, interior, j, d, r);
+                        let (_, visc) = momentum_pair_terms(parts, nf, k_mu, pi, ui, interior, j, d, r);
+                        let pj_r = parts.p[j] - phat(parts.x[i] + d);
+                        let f_ij = if sum_form { -(pj_r + pi_r) } else { -(pj_r - pi_r) };
                         let vv = vol[i] * vol[j];
                         // Force on the fluid particle i from ghost j; the body feels minus it.
                         let fp = gw * (f_ij * vv);
@@ -589,6 +629,7 @@ impl Solver {
                         let rj = parts.x[j] - rc;
                         f.torque -= rj.x * (fp + fv).y - rj.y * (fp + fv).x;
                         f.power += (fp + fv).dot(&parts.u[j]);
+                        f.per_pa += gw * (2.0 * vv);
                         if implicit {
                             // ∂F_ij/∂p_j = −1 in both forms of eq. 10, so the body's
                             // [F, T] moves with p_j by g = [∇W, r_j × ∇W] V_i V_j, and p_j with
@@ -613,12 +654,19 @@ impl Solver {
                 tot.f_viscous += f.f_viscous;
                 tot.torque += f.torque;
                 tot.power += f.power;
+                tot.per_pa += f.per_pa;
                 for (r, rf) in jac.iter_mut().zip(jf) {
                     for (e, ef) in r.iter_mut().zip(rf) {
                         *e += ef;
                     }
                 }
             }
+            // p̂'s exact share: −∮ p̂ n dS = −A ρ0 g on the body (the buoyancy), no torque about
+            // r_c, and the power A ρ0 g·v_c its force on the fluid takes (the area's own small
+            // change, which a uniform a would work on, left out).
+            tot.f_pressure -= pg * body.area;
+            let vc = if body.free[2] { body.vc } else { body.v };
+            tot.power += body.area * pg.dot(&vc);
             tot.f = tot.f_pressure + tot.f_viscous;
             forces[b] = (tot, jac);
         }
@@ -988,5 +1036,44 @@ mod tests {
     #[test]
     fn blocked_loops_equal_pairwise_fish_with_cut() {
         check("cases/fish.toml", &["discretisation.dx=0.0296"]);
+    }
+
+    /// The fish at t = 0 (perturbed lattice, body at rest, no acceleration) with the fluid's
+    /// density set to a pressure field `p(x)`; the body's force with each pressure reference.
+    fn force_of(sets: &[&str], p: impl Fn(V2) -> f64) -> [(V2, f64); 2] {
+        ["ambient", "none"].map(|r| {
+            let mut all: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+            all.push(format!("bodies[0].pressure_reference=\"{r}\""));
+            let all: Vec<&str> = all.iter().map(|s| s.as_str()).collect();
+            let mut s = solver("cases/fish.toml", &all);
+            let eos = s.params.eos;
+            for i in 0..s.parts.n_fluid {
+                s.parts.rho[i] = eos.density(p(s.parts.x[i]));
+            }
+            s.rhs();
+            s.body_forces();
+            (s.bodies[0].force.f_pressure, s.bodies[0].force.per_pa.x)
+        })
+    }
+
+    #[test]
+    fn a_uniform_pressure_pushes_no_body_and_a_hydrostatic_one_gives_the_buoyancy() {
+        // Uniform 1 kPa: no force with the ambient reference (to round-off); eq. 20 summed over
+        // the raw pressure gives 1 kPa × fx_per_pa. Measured at L/Δx = 25: fx_per_pa = −0.0102 m,
+        // so F = (−10.2, +2.2) N/m; with the reference |F| = 5·10⁻¹⁴ N/m.
+        let [(lin, _), (raw, per_pa)] = force_of(&[], |_| 1000.0);
+        eprintln!("uniform 1 kPa: ambient {lin:?}, none {raw:?}, fx_per_pa {per_pa:e} m");
+        assert!(lin.norm() < 1e-9, "ambient reference: {lin:?} N/m");
+        assert!((raw.x - 1000.0 * per_pa).abs() < 1e-9 * raw.norm().max(1.0), "raw force {raw:?} against p·fx_per_pa {}", 1000.0 * per_pa);
+        assert!(raw.norm() > 1.0, "the raw sum should feel the uniform pressure: {raw:?}");
+        // Hydrostatic with c0 = 100 m/s (density within 0.15 % of ρ0, so the field is linear):
+        // the buoyancy ρ0 g A upward. Measured: ambient (1·10⁻⁶, 0.9996), none (−0.69, 1.31) of
+        // ρ0 g A — the raw sum pushes the fish back by 76 N/m at 0.74 m depth.
+        let g = 9.81;
+        let sets = ["fluid.gravity=[0.0, -9.81]", "fluid.u_ref=10.0"];
+        let [(lin, _), (raw, _)] = force_of(&sets, |x| 1000.0 * g * (1.48 - x.y));
+        let b = 1000.0 * g * 0.08221 * 0.37 * 0.37;
+        eprintln!("hydrostatic: ambient {:?}, none {:?} of ρ0 g A", lin / b, raw / b);
+        assert!((lin.y / b - 1.0).abs() < 0.005 && (lin.x / b).abs() < 0.005, "ambient reference: {:?} of ρ0 g A", lin / b);
     }
 }

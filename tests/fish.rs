@@ -325,8 +325,10 @@ fn an_undulating_body_in_a_vacuum_keeps_zero_momentum() {
 #[test]
 fn the_fish_accelerates_head_first_from_rest() {
     // fish.toml at its default L/Δx = 25 for four periods. Measured (cycle-mean surge speed,
-    // periods 1–4): 0.071, 0.287, 0.370, 0.399 m/s, head first (+x), the head 0.313 m forward
-    // (0.066, 0.266, 0.349, 0.339 and 0.283 m with the fluid cleared Δx/2 round the body).
+    // periods 1–4): 0.075, 0.276, 0.377, 0.483 m/s, head first (+x), the head 0.336 m forward,
+    // with the force summed over the pressure less its linear fit (session 8; 0.071, 0.287,
+    // 0.370, 0.399 and 0.313 m over the raw pressure, which felt the closed tank's mean pressure
+    // as a drag; 0.066, 0.266, 0.349, 0.339 and 0.283 m with the fluid cleared Δx/2 round the body).
     // (0.069, 0.323, 0.485, 0.562 before the ghosts could pull, when the body felt no suction;
     // 0.066, 0.280, 0.379, 0.399 with the ghosts pulling but output refreshing the classes.)
     let case = load("cases/fish.toml", &["time.t_end=1.112"]);
@@ -340,9 +342,10 @@ fn the_fish_accelerates_head_first_from_rest() {
     assert_eq!(v.len(), 4);
     assert!(v[0] > 0.0 && v[1] > v[0] && v[2] > v[1], "accelerates head first: {v:?}");
     assert!(fx[0] > 0.0 && fx[1] > 0.0, "thrust while accelerating: {fx:?}");
-    assert!(v[3] > 0.25 && v[3] < 0.6, "period-4 speed {:.3} m/s (measured 0.399)", v[3]);
+    assert!(v[3] > 0.25 && v[3] < 0.6, "period-4 speed {:.3} m/s (measured 0.483)", v[3]);
     let x = s.last("body.fish.x").unwrap();
-    assert!(x > 0.74 + 0.2, "the head moved forward to {x:.3} m (measured 1.053)");
+    eprintln!("head at {x:.4} m");
+    assert!(x > 0.74 + 0.2, "the head moved forward to {x:.3} m (measured 1.076)");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -376,7 +379,9 @@ fn a_fish_free_to_recoil_swims_with_a_bounded_yaw() {
 fn a_still_foil_feels_its_buoyancy_and_no_sideways_force() {
     // foil_still.toml at its default L/Δx = 50 (closed tank, so no sloshing rocks the force): the
     // Δt-weighted mean force over 0.5–1.5 s. Issue 5: Fy within 3 % of ρ0 g A, |Fx| < 1 % of it.
-    // Measured: Fy/(ρ0 g A) = 1.018 (1.024 over 0.5–3 s), Fx/(ρ0 g A) = 0.0025. With the fluid
+    // Measured: Fy/(ρ0 g A) = 1.020, Fx/(ρ0 g A) = 0.0062 with the force summed over the pressure
+    // less its linear fit (`bodies.pressure_reference`, default; session 8); 1.018 (1.024 over
+    // 0.5–3 s) and 0.0025 with the raw pressure (`"none"`). With the fluid
     // cleared Δx/2 round the outline at the start (the earlier rule) the first layer stayed
     // ≈ 0.63 Δx off instead of Δx/2 and Fy was 7 % too high (1.072; 1.141 at L/Δx = 25, now 1.081).
     let case = load("cases/foil_still.toml", &[]);
@@ -482,4 +487,22 @@ fn a_light_fish_free_in_heave_and_yaw_stays_bounded_at_coarse_resolution() {
             assert!(!ok || fy > 1e3, "the explicit loop was expected to run away (it ran to {:.3} s, max |Fy| {fy:.3})", s.t);
         }
     }
+}
+
+#[test]
+fn a_body_that_runs_into_a_wall_stops_the_run_and_says_so() {
+    // fish_towed at 1 m/s in a tank only 3.5 L long: the head (0.74 m) reaches the right wall
+    // (1.3 m) at t ≈ 0.7 s. The run stops there with a message naming the body and the wall,
+    // and keeps the series up to that point (before, the body went on through the wall).
+    let case = load("cases/fish_towed.toml", &["domain.max=[1.3, 1.48]", "bodies[0].velocity=[1.0, 0.0]", "time.t_end=1.5"]);
+    let dir = std::env::temp_dir().join(format!("deltafish-wallhit-{}", std::process::id()));
+    let opts = deltafish::run::Options { out_dir: Some(dir.clone()), progress: false, max_steps: None };
+    let s = deltafish::run::run(&case, &opts).unwrap();
+    let deltafish::run::Ending::BlowUp(m) = &s.ending else { panic!("the run should stop: {:?}", s.ending) };
+    eprintln!("{m}");
+    assert!(m.contains("body `fish`") && m.contains("right wall"), "{m}");
+    let t = s.last("t").unwrap();
+    assert!(t > 0.5 && t < 0.8, "stopped at t = {t} s");
+    assert!(std::fs::read_to_string(dir.join("bodies.csv")).unwrap().lines().count() > 10);
+    std::fs::remove_dir_all(&dir).ok();
 }

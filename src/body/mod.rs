@@ -42,6 +42,9 @@ pub struct BodyForce {
     pub torque: f64,
     /// Power the body spends on the fluid, Σ (force on the fluid)·u_ghost (W/m).
     pub power: f64,
+    /// The pressure force a uniform 1 Pa would exert (m = N/m per Pa): zero for an exact
+    /// quadrature of a closed outline, so its size measures the sum-form's discretisation error.
+    pub per_pa: V2,
 }
 
 impl BodyForce {
@@ -52,6 +55,7 @@ impl BodyForce {
         self.f_viscous += o.f_viscous * w;
         self.torque += o.torque * w;
         self.power += o.power * w;
+        self.per_pa += o.per_pa * w;
     }
 }
 
@@ -127,6 +131,9 @@ pub struct Body {
     /// fluid's force and torque on the body move with the accelerations its ghosts are placed
     /// with, through the ghosts' extrapolated pressure (eq. 19). Filled only when `implicit`.
     pub jac: [[f64; 3]; 3],
+    /// Sum the force over the pressure less the ambient reference round the body and add the
+    /// reference's exact force (`bodies.pressure_reference = "ambient"`).
+    pub ambient_reference: bool,
 }
 
 /// Mass distribution of the deformed shape in the body frame at one time, from the body's
@@ -281,6 +288,7 @@ impl Body {
                 None => c.free.contains(&Dof::Y) || c.free.contains(&Dof::Yaw),
             },
             jac: [[0.0; 3]; 3],
+            ambient_reference: c.pressure_reference == crate::case::PressureReference::Ambient,
         };
         b.inertia = b.inertia_at(0.0);
         b.rc0 = b.x0 + b.to_lab_vec(b.inertia.qc[0]);

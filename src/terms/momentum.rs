@@ -17,11 +17,17 @@ pub const K_VISCOUS: f64 = 8.0;
 /// F_ij (Pa), eq. 10; `interior`: particle i is classed interior.
 #[inline(always)]
 pub fn pressure_term(p_i: f64, p_j: f64, interior: bool) -> f64 {
-    if p_i >= 0.0 || !interior {
+    if sum_form(p_i, interior) {
         -(p_j + p_i)
     } else {
         -(p_j - p_i)
     }
+}
+
+/// Whether eq. 10 takes the sum form for particle i (pressure p_i, classed interior or not).
+#[inline(always)]
+pub fn sum_form(p_i: f64, interior: bool) -> bool {
+    p_i >= 0.0 || !interior
 }
 
 /// F_ig between a fluid particle i and a wall or body ghost g (Pa): eq. 10 as between two fluid
