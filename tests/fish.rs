@@ -325,8 +325,8 @@ fn an_undulating_body_in_a_vacuum_keeps_zero_momentum() {
 #[test]
 fn the_fish_accelerates_head_first_from_rest() {
     // fish.toml at its default L/Δx = 25 for four periods. Measured (cycle-mean surge speed,
-    // periods 1–4): 0.075, 0.276, 0.377, 0.483 m/s, head first (+x), the head 0.336 m forward,
-    // with the force summed over the pressure less its linear fit (session 8; 0.071, 0.287,
+    // periods 1–4): 0.069, 0.277, 0.365, 0.414 m/s, head first (+x), the head 0.312 m forward,
+    // with the force summed over the pressure less its ambient reference (session 8; 0.071, 0.287,
     // 0.370, 0.399 and 0.313 m over the raw pressure, which felt the closed tank's mean pressure
     // as a drag; 0.066, 0.266, 0.349, 0.339 and 0.283 m with the fluid cleared Δx/2 round the body).
     // (0.069, 0.323, 0.485, 0.562 before the ghosts could pull, when the body felt no suction;
@@ -342,10 +342,10 @@ fn the_fish_accelerates_head_first_from_rest() {
     assert_eq!(v.len(), 4);
     assert!(v[0] > 0.0 && v[1] > v[0] && v[2] > v[1], "accelerates head first: {v:?}");
     assert!(fx[0] > 0.0 && fx[1] > 0.0, "thrust while accelerating: {fx:?}");
-    assert!(v[3] > 0.25 && v[3] < 0.6, "period-4 speed {:.3} m/s (measured 0.483)", v[3]);
+    assert!(v[3] > 0.25 && v[3] < 0.6, "period-4 speed {:.3} m/s (measured 0.414)", v[3]);
     let x = s.last("body.fish.x").unwrap();
     eprintln!("head at {x:.4} m");
-    assert!(x > 0.74 + 0.2, "the head moved forward to {x:.3} m (measured 1.076)");
+    assert!(x > 0.74 + 0.2, "the head moved forward to {x:.3} m (measured 1.052)");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -379,8 +379,8 @@ fn a_fish_free_to_recoil_swims_with_a_bounded_yaw() {
 fn a_still_foil_feels_its_buoyancy_and_no_sideways_force() {
     // foil_still.toml at its default L/Δx = 50 (closed tank, so no sloshing rocks the force): the
     // Δt-weighted mean force over 0.5–1.5 s. Issue 5: Fy within 3 % of ρ0 g A, |Fx| < 1 % of it.
-    // Measured: Fy/(ρ0 g A) = 1.020, Fx/(ρ0 g A) = 0.0062 with the force summed over the pressure
-    // less its linear fit (`bodies.pressure_reference`, default; session 8); 1.018 (1.024 over
+    // Measured: Fy/(ρ0 g A) = 1.020, Fx/(ρ0 g A) = 0.0061 with the force summed over the pressure
+    // less its ambient reference (`bodies.pressure_reference`, default; session 8); 1.018 (1.024 over
     // 0.5–3 s) and 0.0025 with the raw pressure (`"none"`). With the fluid
     // cleared Δx/2 round the outline at the start (the earlier rule) the first layer stayed
     // ≈ 0.63 Δx off instead of Δx/2 and Fy was 7 % too high (1.072; 1.141 at L/Δx = 25, now 1.081).
