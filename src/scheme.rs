@@ -118,7 +118,8 @@ fn rhs_fluid_block<const V: usize>(
 fn ambient_pressure(parts: &Particles, vol: &[f64], body: &Body, margin: f64, rho0_g: V2) -> f64 {
     let rc = body.centroid;
     let (lo, hi) = body.frame_box(margin);
-    let (sv, svp) = (0..parts.n_fluid)
+    // Gathered in parallel, summed in particle order: the same bits on any number of threads.
+    let terms: Vec<(f64, f64)> = (0..parts.n_fluid)
         .into_par_iter()
         .with_min_len(1024)
         .filter(|&i| {
@@ -126,7 +127,8 @@ fn ambient_pressure(parts: &Particles, vol: &[f64], body: &Body, margin: f64, rh
             q.x >= lo.x && q.x <= hi.x && q.y >= lo.y && q.y <= hi.y
         })
         .map(|i| (vol[i], vol[i] * (parts.p[i] - rho0_g.dot(&(parts.x[i] - rc)))))
-        .reduce(|| (0.0, 0.0), |a, c| (a.0 + c.0, a.1 + c.1));
+        .collect();
+    let (sv, svp) = terms.iter().fold((0.0, 0.0), |a, c| (a.0 + c.0, a.1 + c.1));
     if sv > 0.0 {
         svp / sv
     } else {
