@@ -163,12 +163,17 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
     Ok(())
 }
 
+/// Whether side `side` (0 low, 1 high) of axis k is closed: a wall there, or, in a case with no
+/// walls at all, any side that is not periodic.
+fn closed_side(s: &Solver, k: usize, side: usize) -> bool {
+    let any_wall = s.params.closed.iter().flatten().any(|&c| c);
+    !s.domain.periodic[k] && (!any_wall || s.params.closed[k][side])
+}
+
 /// Which closed sides of the domain ([[left, right], [bottom, top]]) point x lies beyond.
 pub fn faces_past(s: &Solver, x: V2) -> [[bool; 2]; 2] {
     let d = &s.domain;
-    let any_wall = s.params.closed.iter().flatten().any(|&c| c);
-    let closed = |k: usize, side: usize| !d.periodic[k] && (!any_wall || s.params.closed[k][side]);
-    std::array::from_fn(|k| [closed(k, 0) && x[k] < d.min[k], closed(k, 1) && x[k] > d.max[k]])
+    std::array::from_fn(|k| [closed_side(s, k, 0) && x[k] < d.min[k], closed_side(s, k, 1) && x[k] > d.max[k]])
 }
 
 /// The closed sides each body's ghosts lie beyond, [[left, right], [bottom, top]] (at the start:
@@ -194,8 +199,7 @@ pub fn check_finite(s: &Solver) -> Result<(), BlowUp> {
     let nf = s.parts.n_fluid;
     let margin = s.params.kernel.support();
     let d = &s.domain;
-    let any_wall = s.params.closed.iter().flatten().any(|&c| c);
-    let closed = |k: usize, side: usize| !d.periodic[k] && (!any_wall || s.params.closed[k][side]);
+    let closed = |k: usize, side: usize| closed_side(s, k, side);
     let bad = (0..nf).into_par_iter().find_first(|&i| {
         let (x, u, r) = (s.parts.x[i], s.parts.u[i], s.parts.rho[i]);
         !(x.x.is_finite() && x.y.is_finite() && u.x.is_finite() && u.y.is_finite() && r.is_finite())

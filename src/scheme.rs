@@ -65,8 +65,18 @@ fn momentum_pair_terms(parts: &Particles, nf: usize, k_mu: f64, p_i: f64, u_i: V
     if j < nf {
         (momentum::pressure_term(p_i, parts.p[j], interior), k_mu * momentum::pi_ij(parts.u[j] - u_i, d, r * r))
     } else {
-        let visc = if parts.no_slip[j] { k_mu * momentum::pi_ij(parts.u_visc[j] - u_i, d, r * r) } else { 0.0 };
-        (momentum::wall_pressure_term(p_i, parts.p[j], interior), visc)
+        (momentum::wall_pressure_term(p_i, parts.p[j], interior), ghost_viscous_term(parts, k_mu, u_i, j, d, r))
+    }
+}
+
+/// K μ π_ig (Pa) between fluid particle i (velocity u_i) and ghost j at r_ji = d, |d| = r: with
+/// u*_g for a no-slip ghost, none for free slip (eq. 12, Adami et al. 2012).
+#[inline(always)]
+fn ghost_viscous_term(parts: &Particles, k_mu: f64, u_i: V2, j: usize, d: V2, r: f64) -> f64 {
+    if parts.no_slip[j] {
+        k_mu * momentum::pi_ij(parts.u_visc[j] - u_i, d, r * r)
+    } else {
+        0.0
     }
 }
 
@@ -122,10 +132,7 @@ fn ambient_pressure(parts: &Particles, vol: &[f64], body: &Body, margin: f64, rh
     let terms: Vec<(f64, f64)> = (0..parts.n_fluid)
         .into_par_iter()
         .with_min_len(1024)
-        .filter(|&i| {
-            let q = body.to_body(parts.x[i]);
-            q.x >= lo.x && q.x <= hi.x && q.y >= lo.y && q.y <= hi.y
-        })
+        .filter(|&i| body.in_frame_box(parts.x[i], (lo, hi)))
         .map(|i| (vol[i], vol[i] * (parts.p[i] - rho0_g.dot(&(parts.x[i] - rc)))))
         .collect();
     let (sv, svp) = terms.iter().fold((0.0, 0.0), |a, c| (a.0 + c.0, a.1 + c.1));
@@ -566,9 +573,8 @@ impl Solver {
         self.cut_mask.resize(x.len(), 0);
         self.cut_mask.par_iter_mut().zip(x.par_iter()).for_each(|(m, &xi)| {
             let mut bits = 0u32;
-            for (b, (body, (lo, hi))) in bodies.iter().zip(&boxes).enumerate() {
-                let q = body.to_body(xi);
-                if q.x >= lo.x && q.x <= hi.x && q.y >= lo.y && q.y <= hi.y {
+            for (b, (body, &bx)) in bodies.iter().zip(&boxes).enumerate() {
+                if body.in_frame_box(xi, bx) {
                     bits |= 1 << b;
                 }
             }
@@ -619,9 +625,8 @@ impl Solver {
                             return;
                         }
                         let gw = d * fw;
-                        let (_, visc) = momentum_pair_terms(parts, nf, k_mu, pi, ui, interior, j, d, r);
-                        let pj_r = parts.p[j] - phat(parts.x[i] + d);
-                        let f_ij = if sum_form { -(pj_r + pi_r) } else { -(pj_r - pi_r) };
+                        let visc = ghost_viscous_term(parts, k_mu, ui, j, d, r);
+                        let f_ij = momentum::pressure_term_in(sum_form, pi_r, parts.p[j] - phat(parts.x[i] + d));
                         let vv = vol[i] * vol[j];
                         // Force on the fluid particle i from ghost j; the body feels minus it.
                         let fp = gw * (f_ij * vv);
@@ -1063,9 +1068,9 @@ mod tests {
         // Uniform 1 kPa: no force with the ambient reference (to round-off); eq. 20 summed over
         // the raw pressure gives 1 kPa × fx_per_pa. Measured at L/Δx = 25: fx_per_pa = −0.0102 m,
         // so F = (−10.2, +2.2) N/m; with the reference |F| = 5·10⁻¹⁴ N/m.
-        let [(lin, _), (raw, per_pa)] = force_of(&[], |_| 1000.0);
-        eprintln!("uniform 1 kPa: ambient {lin:?}, none {raw:?}, fx_per_pa {per_pa:e} m");
-        assert!(lin.norm() < 1e-9, "ambient reference: {lin:?} N/m");
+        let [(amb, _), (raw, per_pa)] = force_of(&[], |_| 1000.0);
+        eprintln!("uniform 1 kPa: ambient {amb:?}, none {raw:?}, fx_per_pa {per_pa:e} m");
+        assert!(amb.norm() < 1e-9, "ambient reference: {amb:?} N/m");
         assert!((raw.x - 1000.0 * per_pa).abs() < 1e-9 * raw.norm().max(1.0), "raw force {raw:?} against p·fx_per_pa {}", 1000.0 * per_pa);
         assert!(raw.norm() > 1.0, "the raw sum should feel the uniform pressure: {raw:?}");
         // Hydrostatic with c0 = 100 m/s (density within 0.15 % of ρ0, so the field is linear):
@@ -1073,9 +1078,9 @@ mod tests {
         // ρ0 g A — the raw sum pushes the fish back by 76 N/m at 0.74 m depth.
         let g = 9.81;
         let sets = ["fluid.gravity=[0.0, -9.81]", "fluid.u_ref=10.0"];
-        let [(lin, _), (raw, _)] = force_of(&sets, |x| 1000.0 * g * (1.48 - x.y));
+        let [(amb, _), (raw, _)] = force_of(&sets, |x| 1000.0 * g * (1.48 - x.y));
         let b = 1000.0 * g * 0.08221 * 0.37 * 0.37;
-        eprintln!("hydrostatic: ambient {:?}, none {:?} of ρ0 g A", lin / b, raw / b);
-        assert!((lin.y / b - 1.0).abs() < 0.005 && (lin.x / b).abs() < 0.005, "ambient reference: {:?} of ρ0 g A", lin / b);
+        eprintln!("hydrostatic: ambient {:?}, none {:?} of ρ0 g A", amb / b, raw / b);
+        assert!((amb.y / b - 1.0).abs() < 0.005 && (amb.x / b).abs() < 0.005, "ambient reference: {:?} of ρ0 g A", amb / b);
     }
 }

@@ -616,6 +616,13 @@ impl Body {
         (V2::new(-margin, -y - margin), V2::new(self.length + margin, y + margin))
     }
 
+    /// Whether lab point x lies in the body-frame box (lo, hi) of `frame_box`.
+    #[inline]
+    pub fn in_frame_box(&self, x: V2, (lo, hi): (V2, V2)) -> bool {
+        let q = self.to_body(x);
+        q.x >= lo.x && q.x <= hi.x && q.y >= lo.y && q.y <= hi.y
+    }
+
     fn max_half_thickness(&self) -> f64 {
         match &self.naca {
             Some(n) => 0.06 * n.chord * n.thickness / 0.12 * 1.01,
