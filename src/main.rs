@@ -223,6 +223,32 @@ fn run_case_from(
     Ok(summary)
 }
 
+/// The closed tank's acoustic modes and where the swimmers' tail-beat harmonics fall among them.
+fn print_tank_modes(t: &serde_json::Value) {
+    let Some(low) = t["lowest_hz"].as_array() else { return };
+    let mode = |m: &serde_json::Value| format!("({},{})", m[0], m[1]);
+    let list: Vec<String> = low.iter().map(|m| format!("{} {:.2} Hz", mode(&m["mode"]), m["hz"].as_f64().unwrap_or(0.0))).collect();
+    println!("  {:<20} {}", "tank_modes", list.join(", "));
+    for b in t["bodies"].as_array().into_iter().flatten() {
+        let h: Vec<String> = b["tail_beat_harmonics"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|k| {
+                format!(
+                    "{}f = {:.2} Hz: {} {:.2} Hz ({:+.1} %)",
+                    k["harmonic"],
+                    k["hz"].as_f64().unwrap_or(0.0),
+                    mode(&k["nearest_mode"]),
+                    k["mode_hz"].as_f64().unwrap_or(0.0),
+                    100.0 * k["detuning"].as_f64().unwrap_or(0.0)
+                )
+            })
+            .collect();
+        println!("  {:<20} {}: {}", "tank_mode_nearest", b["body"].as_str().unwrap_or(""), h.join("; "));
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.cmd {
@@ -234,8 +260,11 @@ fn main() -> ExitCode {
             let d = run::derived(&case);
             println!("case {}", case.name);
             for (k, v) in d.as_object().unwrap() {
-                println!("  {k:<20} {v}");
+                if k != "tank_acoustic_modes" {
+                    println!("  {k:<20} {v}");
+                }
             }
+            print_tank_modes(&d["tank_acoustic_modes"]);
             ExitCode::SUCCESS
         }
         Cmd::Inspect { file } => match deltafish::recording::read(&file) {

@@ -92,6 +92,31 @@ pub fn derived(case: &Case) -> serde_json::Value {
         })
         .collect();
     let g = (p.gravity.norm() > 0.0).then(|| p.gravity.norm()).unwrap_or(0.0);
+    let tank = closed_tank(case).map(|size| {
+        let mut modes = tank_modes(size, p.eos.c0, [6, 6]);
+        modes.truncate(6);
+        let near: Vec<serde_json::Value> = bodies_forcing(case)
+            .map(|(name, f)| {
+                let nearest: Vec<serde_json::Value> = (1..=3)
+                    .map(|k| {
+                        let fk = k as f64 * f;
+                        // Every mode up to twice fk (indices m ≤ 4 fk Lx / c0).
+                        let upto = |l: f64| (4.0 * fk * l / p.eos.c0).ceil() as u32 + 1;
+                        let m = tank_modes(size, p.eos.c0, [upto(size[0]), upto(size[1])])
+                            .into_iter()
+                            .min_by(|a, b| (a.2 - fk).abs().total_cmp(&(b.2 - fk).abs()))
+                            .unwrap();
+                        json!({ "harmonic": k, "hz": fk, "nearest_mode": [m.0, m.1], "mode_hz": m.2, "detuning": m.2 / fk - 1.0 })
+                    })
+                    .collect();
+                json!({ "body": name, "tail_beat_harmonics": nearest })
+            })
+            .collect();
+        json!({
+            "lowest_hz": modes.iter().map(|m| json!({ "mode": [m.0, m.1], "hz": m.2 })).collect::<Vec<_>>(),
+            "bodies": near,
+        })
+    });
     let (dt, limit) = crate::timestep::stable_dt(p.cfl, p.h, p.eos.c0, case.fluid.u_ref, p.nu, g);
     json!({
         "n_fluid": parts.n_fluid,
@@ -110,7 +135,41 @@ pub fn derived(case: &Case) -> serde_json::Value {
         "output_every_s": case.output_every(),
         "integrator": format!("{:?}", case.time.integrator).to_lowercase(),
         "bodies": bodies,
+        "tank_acoustic_modes": tank,
     })
+}
+
+/// The size (m) of a case's domain if walls close all four sides and it is full of fluid (no
+/// gravity, so no free surface): a rigid-walled acoustic box.
+pub fn closed_tank(case: &Case) -> Option<[f64; 2]> {
+    use crate::case::Side;
+    let all = [Side::Left, Side::Right, Side::Bottom, Side::Top].iter().all(|s| case.walls.iter().any(|w| w.side == *s));
+    let still = case.fluid.gravity.iter().all(|&g| g == 0.0);
+    (all && still).then(|| [case.domain.max[0] - case.domain.min[0], case.domain.max[1] - case.domain.min[1]])
+}
+
+/// The acoustic modes (m, n, frequency in Hz), m ≤ max[0], n ≤ max[1], lowest first, of a
+/// rigid-walled box of size (Lx, Ly) m filled with fluid of sound speed c0 (m/s):
+/// f_mn = (c0/2) √((m/Lx)² + (n/Ly)²), (m, n) ≠ (0, 0). A weakly compressible tank rings in these; a swimmer whose tail-beat
+/// frequency (or a harmonic) lies near one drives a standing sound wave across the tank that
+/// the incompressible fish it models would not feel (README "The tank rings").
+pub fn tank_modes(size: [f64; 2], c0: f64, max: [u32; 2]) -> Vec<(u32, u32, f64)> {
+    let mut v = Vec::new();
+    for m in 0..=max[0] {
+        for n in 0..=max[1] {
+            if m + n > 0 {
+                let f = 0.5 * c0 * ((m as f64 / size[0]).powi(2) + (n as f64 / size[1]).powi(2)).sqrt();
+                v.push((m, n, f));
+            }
+        }
+    }
+    v.sort_by(|a, b| a.2.total_cmp(&b.2));
+    v
+}
+
+/// (name, tail-beat frequency in Hz) of each undulating body.
+fn bodies_forcing(case: &Case) -> impl Iterator<Item = (String, f64)> + '_ {
+    case.bodies.iter().filter_map(|b| b.undulation.as_ref().map(|u| (b.name.clone(), 1.0 / u.period)))
 }
 
 fn git_revision() -> Option<String> {

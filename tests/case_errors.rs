@@ -73,6 +73,22 @@ fn explain_prints_derived_quantities() {
 }
 
 #[test]
+fn explain_lists_the_closed_tanks_acoustic_modes_beside_the_tail_beat() {
+    // fish.toml: 2.96 m × 1.48 m, c0 = 10 m/s: f_mn = 5 √((m/2.96)² + (n/1.48)²) Hz; the tail
+    // beats at 1/0.278 s = 3.597 Hz, 5.0 % below the (1,1) mode's 3.777 Hz.
+    let out = Command::new(env!("CARGO_BIN_EXE_deltafish")).args(["explain", "cases/fish.toml"]).output().unwrap();
+    assert!(out.status.success());
+    let s = String::from_utf8_lossy(&out.stdout);
+    for k in ["tank_modes           (1,0) 1.69 Hz, (0,1) 3.38 Hz", "1f = 3.60 Hz: (1,1) 3.78 Hz (+5.0 %)"] {
+        assert!(s.contains(k), "{k} missing from {s}");
+    }
+    // With gravity (a free surface may exist) or an open side there are no rigid-box modes.
+    let out = Command::new(env!("CARGO_BIN_EXE_deltafish")).args(["explain", "cases/fish_near_surface.toml"]).output().unwrap();
+    assert!(out.status.success());
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("tank_modes"));
+}
+
+#[test]
 fn an_output_directory_that_cannot_be_written_is_refused() {
     for extra in [vec!["--headless"], vec![]] {
         let mut args = vec!["run", "cases/taylor_green.toml", "--out", "/proc/deltafish-cannot-write"];
