@@ -298,6 +298,14 @@ pub struct DomainCfg {
     /// Periodic along x and y (default: neither).
     #[serde(default)]
     pub periodic: [bool; 2],
+    /// Thickness of an absorbing layer inside every side closed by a wall (m), default 0
+    /// (none). In it the fluid's velocity and its density's departure from the fluid's mean
+    /// density are damped at a rate σ = σ_max ξ², ξ the depth into the layer over its thickness,
+    /// σ_max = 3.45 c0/thickness: a sound wave crossing the layer and back loses 90 % of its
+    /// amplitude, so a closed tank's acoustic modes are absorbed instead of ringing (README
+    /// "The tank rings"). Only for a fluid without gravity (the mean density is its reference).
+    #[serde(default)]
+    pub absorbing_layer: f64,
 }
 
 /// The fluid's properties.
@@ -715,6 +723,17 @@ impl Case {
         for k in 0..2 {
             if !self.fluid.gravity[k].is_finite() {
                 return Err(err(&format!("fluid.gravity[{k}]"), self.fluid.gravity[k], "must be a finite number (m/s²)"));
+            }
+        }
+        let a = d.absorbing_layer;
+        nonneg("domain.absorbing_layer", a, "m")?;
+        if a > 0.0 {
+            if self.fluid.gravity != [0.0, 0.0] {
+                return Err(err("domain.absorbing_layer", a, &format!("must be 0 with gravity (fluid.gravity = {:?}): the layer damps the density towards the fluid's mean, which would undo the hydrostatic pressure", self.fluid.gravity)));
+            }
+            let half = 0.5 * (d.max[0] - d.min[0]).min(d.max[1] - d.min[1]);
+            if a >= half {
+                return Err(err("domain.absorbing_layer", a, &format!("must be less than half the domain's smaller extent ({half} m)")));
             }
         }
         let dx = self.discretisation.dx;

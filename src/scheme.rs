@@ -52,6 +52,28 @@ pub struct Params {
     /// Which sides of the domain are closed by a wall: [[left, right], [bottom, top]]. Leaving
     /// through a closed side is a blow-up; an open side (a tank's open top) lets splashes fly.
     pub closed: [[bool; 2]; 2],
+    /// Absorbing layer's thickness inside each closed side (m); 0 = none (`absorbing_rate`).
+    pub absorbing_layer: f64,
+}
+
+/// σ_max ξ² (1/s) of the absorbing layer (case field `domain.absorbing_layer`) at x: ξ the
+/// depth into the layer of thickness `d` inside the closed sides, over d (the deepest of the
+/// sides at a corner); σ_max = 3.45 c0/d, so that ∫σ dx/c0 over the layer and back is
+/// 2·3.45/3 = ln 10 — a normally incident sound wave returns with a tenth of its amplitude
+/// (quadratic profile: it rises slowly enough from zero not to reflect much itself).
+#[inline]
+pub fn absorbing_rate(x: V2, domain: &Domain, closed: [[bool; 2]; 2], d: f64, c0: f64) -> f64 {
+    let mut xi = 0.0f64;
+    for k in 0..2 {
+        if closed[k][0] {
+            xi = xi.max(1.0 - (x[k] - domain.min[k]) / d);
+        }
+        if closed[k][1] {
+            xi = xi.max(1.0 - (domain.max[k] - x[k]) / d);
+        }
+    }
+    let xi = xi.clamp(0.0, 1.0);
+    3.45 * c0 / d * xi * xi
 }
 
 /// F_ij and K μ π_ij (Pa) of the momentum equation (eqs. 10–12) between fluid particle i
@@ -771,7 +793,24 @@ impl Solver {
             self.rhs_pairs::<1>(&mut out);
         }
         let (mut amax, mut imax) = (0.0f64, 0);
+        let layer = self.params.absorbing_layer;
+        // The fluid's mean density Σm/Σ(m/ρ), summed in particle order (thread-count independent).
+        let rho_mean = if layer > 0.0 {
+            let (m, v) = (0..nf).fold((0.0, 0.0), |(m, v), i| (m + self.parts.m[i], v + self.parts.m[i] / self.parts.rho[i]));
+            m / v
+        } else {
+            0.0
+        };
         for (i, &(dr, du)) in out.iter().enumerate() {
+            let (mut dr, mut du) = (dr, du);
+            if layer > 0.0 {
+                // The absorbing layer: −σ(ρ − ρ̄), −σu (the case field's doc).
+                let s = absorbing_rate(self.parts.x[i], &self.domain, self.params.closed, layer, self.params.eos.c0);
+                if s > 0.0 {
+                    dr -= s * (self.parts.rho[i] - rho_mean);
+                    du -= self.parts.u[i] * s;
+                }
+            }
             self.drho[i] = dr;
             self.du[i] = du;
             let a = du.norm();

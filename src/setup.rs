@@ -46,6 +46,7 @@ pub fn params(case: &Case) -> Params {
             let has = |side: Side| case.walls.iter().any(|w| w.side == side);
             [[has(Side::Left), has(Side::Right)], [has(Side::Bottom), has(Side::Top)]]
         },
+        absorbing_layer: case.domain.absorbing_layer,
     }
 }
 

@@ -233,3 +233,44 @@ fn a_splash_above_the_walls_is_not_a_blow_up_but_a_particle_through_one_is() {
     }
     s.parts.x[0] = x0;
 }
+
+/// Kinetic energy (J/m) of a closed, gravity-free 0.5 m box whose water starts moving upwards at
+/// 0.1 m/s and rings (c0 = 10 m/s: a crossing in 0.05 s), after 0.5 s, with an absorbing layer
+/// of the given thickness (m) along all four walls; and its initial value.
+fn ringing_box_energy(layer: f64) -> (f64, f64) {
+    let case = load(
+        "cases/hydrostatic.toml",
+        &[
+            "fluid.gravity=[0.0, 0.0]",
+            "fluid.u_ref=1.0",
+            "fluid.blocks=[[0.0, 0.0, 0.5, 0.5]]",
+            "domain.max=[0.5, 0.5]",
+            "walls=[{name=\"l\", side=\"left\"}, {name=\"r\", side=\"right\"}, {name=\"b\", side=\"bottom\"}, {name=\"t\", side=\"top\"}]",
+            &format!("domain.absorbing_layer={layer}"),
+        ],
+    );
+    let mut s = run::build(&case);
+    let nf = s.parts.n_fluid;
+    for i in 0..nf {
+        s.parts.u[i] = deltafish::V2::new(0.0, 0.1);
+    }
+    let ke = |s: &deltafish::scheme::Solver| (0..nf).map(|i| 0.5 * s.parts.m[i] * s.parts.u[i].norm_squared()).sum::<f64>();
+    let e0 = ke(&s);
+    while s.t < 0.5 - 1e-9 {
+        deltafish::integrator::step(&mut s, 0.5).unwrap();
+    }
+    (ke(&s), e0)
+}
+
+#[test]
+fn an_absorbing_layer_takes_the_sound_out_of_a_closed_tank() {
+    // The walls stop the water at once and the box rings in its (0, n) modes. Measured after
+    // 0.5 s (ten crossings): without a layer 14.6 % of the initial kinetic energy is in the
+    // water's motion (the rest sloshes into compression and back, or went into δ-diffusion and
+    // viscosity); with a 0.1 m layer, 0.004 %.
+    let (bare, e0) = ringing_box_energy(0.0);
+    let (damped, _) = ringing_box_energy(0.1);
+    eprintln!("kinetic energy after 0.5 s: {:.3e} (no layer), {:.3e} (0.1 m layer) of {e0:.3e} J/m", bare, damped);
+    assert!(bare > 0.05 * e0, "the bare box rings: {bare} of {e0}");
+    assert!(damped < 1e-3 * e0, "the layer absorbs: {damped} of {e0}");
+}
