@@ -55,6 +55,9 @@ fn wrong_type_and_bad_values_are_refused() {
     expect_bad(&["initial.perturb=0.9"], &["initial.perturb", "0.9"]);
     expect_bad(&["time.t_end=1e9"], &["time.t_end", "max_steps"]);
     expect_bad(&["fluid.blocks=[[0.0, 0.0, 2.0, 1.0]]"], &["fluid.blocks[0]", "inside the domain"]);
+    expect_bad(&["domain.absorbing_layer=-0.1"], &["domain.absorbing_layer", "-0.1", "zero or a positive number (m)"]);
+    expect_bad(&["domain.absorbing_layer=0.6"], &["domain.absorbing_layer", "0.6", "less than half the domain's smaller extent (0.5 m)"]);
+    expect_bad(&["domain.absorbing_layer=0.1", "fluid.gravity=[0.0, -9.81]"], &["domain.absorbing_layer", "0.1", "must be 0 with gravity"]);
 }
 
 #[test]
