@@ -325,8 +325,9 @@ fn an_undulating_body_in_a_vacuum_keeps_zero_momentum() {
 #[test]
 fn the_fish_accelerates_head_first_from_rest() {
     // fish.toml at its default L/Δx = 25 for four periods. Measured (cycle-mean surge speed,
-    // periods 1–4): 0.069, 0.277, 0.365, 0.414 m/s, head first (+x), the head 0.312 m forward,
-    // with the force summed over the pressure less its ambient reference (session 8; 0.071, 0.287,
+    // periods 1–4): 0.071, 0.272, 0.387, 0.457 m/s, head first (+x), the head 0.330 m forward,
+    // with the tank's absorbing layer (session 9; without it 0.069, 0.277, 0.365, 0.414 and
+    // 0.312 m), the force summed over the pressure less its ambient reference (session 8; 0.071, 0.287,
     // 0.370, 0.399 and 0.313 m over the raw pressure, which felt the closed tank's mean pressure
     // as a drag; 0.066, 0.266, 0.349, 0.339 and 0.283 m with the fluid cleared Δx/2 round the body).
     // (0.069, 0.323, 0.485, 0.562 before the ghosts could pull, when the body felt no suction;
@@ -342,17 +343,17 @@ fn the_fish_accelerates_head_first_from_rest() {
     assert_eq!(v.len(), 4);
     assert!(v[0] > 0.0 && v[1] > v[0] && v[2] > v[1], "accelerates head first: {v:?}");
     assert!(fx[0] > 0.0 && fx[1] > 0.0, "thrust while accelerating: {fx:?}");
-    assert!(v[3] > 0.25 && v[3] < 0.6, "period-4 speed {:.3} m/s (measured 0.414)", v[3]);
+    assert!(v[3] > 0.25 && v[3] < 0.6, "period-4 speed {:.3} m/s (measured 0.457)", v[3]);
     let x = s.last("body.fish.x").unwrap();
     eprintln!("head at {x:.4} m");
-    assert!(x > 0.74 + 0.2, "the head moved forward to {x:.3} m (measured 1.052)");
+    assert!(x > 0.74 + 0.2, "the head moved forward to {x:.3} m (measured 1.070)");
     std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
 fn a_fish_free_to_recoil_swims_with_a_bounded_yaw() {
     // fish.toml free in x, y and yaw (two periods, L/Δx = 25, implicit coupling: the default
-    // here): the fluid's torque turns the body about its centroid. Measured: max |θ| 0.087 rad,
+    // here): the fluid's torque turns the body about its centroid. Measured (before the tank's absorbing layer): max |θ| 0.087 rad,
     // max |ω| 1.51 rad/s (in a vacuum the same undulation recoils at up to 1.19 rad/s: the fluid
     // pushing back on the tail adds to the recoil), cycle-mean head speed 0.015 then 0.070 m/s
     // (surge only: 0.071, 0.287). With the explicit coupling: 0.058 rad, 1.40 rad/s, 0.015 and
