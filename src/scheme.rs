@@ -1081,7 +1081,8 @@ mod tests {
 
     #[test]
     fn blocked_loops_equal_pairwise_fish_with_cut() {
-        check("cases/fish.toml", &["discretisation.dx=0.0296"]);
+        // The absorbing layer is no pair term (the reference has none of it): off here.
+        check("cases/fish.toml", &["discretisation.dx=0.0296", "domain.absorbing_layer=0.0"]);
     }
 
     /// The fish at t = 0 (perturbed lattice, body at rest, no acceleration) with the fluid's
@@ -1090,6 +1091,8 @@ mod tests {
         ["ambient", "none"].map(|r| {
             let mut all: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
             all.push(format!("bodies[0].pressure_reference=\"{r}\""));
+            // The layer takes no part in the body force, and is refused with gravity.
+            all.push("domain.absorbing_layer=0.0".to_string());
             let all: Vec<&str> = all.iter().map(|s| s.as_str()).collect();
             let mut s = solver("cases/fish.toml", &all);
             let eos = s.params.eos;
