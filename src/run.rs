@@ -92,7 +92,7 @@ pub fn derived(case: &Case) -> serde_json::Value {
         })
         .collect();
     let g = (p.gravity.norm() > 0.0).then(|| p.gravity.norm()).unwrap_or(0.0);
-    let tank = closed_tank(case).map(|size| {
+    let tank = closed_tank(case, &p).map(|size| {
         let mut modes = tank_modes(size, p.eos.c0, [6, 6]);
         modes.truncate(6);
         let near: Vec<serde_json::Value> = bodies_forcing(case)
@@ -139,19 +139,17 @@ pub fn derived(case: &Case) -> serde_json::Value {
     })
 }
 
-/// The size (m) of a case's domain if walls close all four sides and it is full of fluid (no
-/// gravity, so no free surface): a rigid-walled acoustic box.
-pub fn closed_tank(case: &Case) -> Option<[f64; 2]> {
-    use crate::case::Side;
-    let all = [Side::Left, Side::Right, Side::Bottom, Side::Top].iter().all(|s| case.walls.iter().any(|w| w.side == *s));
-    let still = case.fluid.gravity.iter().all(|&g| g == 0.0);
-    (all && still).then(|| [case.domain.max[0] - case.domain.min[0], case.domain.max[1] - case.domain.min[1]])
+/// The size (m) of a case's domain if walls close all four sides (`p.closed`) and it is full of
+/// fluid (no gravity, so no free surface): a rigid-walled acoustic box.
+pub fn closed_tank(case: &Case, p: &crate::scheme::Params) -> Option<[f64; 2]> {
+    let all = p.closed.iter().flatten().all(|&c| c);
+    (all && p.gravity == crate::V2::zeros()).then(|| [case.domain.max[0] - case.domain.min[0], case.domain.max[1] - case.domain.min[1]])
 }
 
 /// The acoustic modes (m, n, frequency in Hz), m ≤ max[0], n ≤ max[1], lowest first, of a
 /// rigid-walled box of size (Lx, Ly) m filled with fluid of sound speed c0 (m/s):
-/// f_mn = (c0/2) √((m/Lx)² + (n/Ly)²), (m, n) ≠ (0, 0). A weakly compressible tank rings in these; a swimmer whose tail-beat
-/// frequency (or a harmonic) lies near one drives a standing sound wave across the tank that
+/// f_mn = (c0/2) √((m/Lx)² + (n/Ly)²), (m, n) ≠ (0, 0). A weakly compressible tank rings in
+/// these; a swimmer whose tail-beat frequency (or a harmonic) lies near one drives a standing sound wave across the tank that
 /// the incompressible fish it models would not feel (README "The tank rings").
 pub fn tank_modes(size: [f64; 2], c0: f64, max: [u32; 2]) -> Vec<(u32, u32, f64)> {
     let mut v = Vec::new();
