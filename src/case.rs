@@ -168,6 +168,12 @@ pub struct BodyCfg {
     /// its own side (model.md, "Bodies thinner than the kernel"), default true.
     #[serde(default = "d_true")]
     pub thin_body_cut: bool,
+    /// Where the cut starts, as a fraction of L from the head (–); default (absent) automatic:
+    /// the thickest section, or aft of it the first where the body is thinner than the kernel
+    /// support 2h. The rigid towed foil's pressure force moves with it (README "Where the cut
+    /// starts"): a knob for that study, not a tuning parameter.
+    #[serde(default)]
+    pub thin_body_cut_from: Option<f64>,
     /// How the free degrees of freedom see the part of the ghosts' extrapolated pressure that
     /// their own acceleration makes (eq. 19's −ρ a_g·r_gf): `implicit` solves the body's equations
     /// with it (F = F0 + K (a − a_placed), K = ∂[F, T]/∂[a, α] summed over the body's ghost–fluid
@@ -908,6 +914,15 @@ impl Case {
                 return Err(err(&f("heading"), body.heading, "must be a finite number (degrees)"));
             }
             nonneg_f(&f("ramp"), body.ramp, "s")?;
+            if let Some(x) = body.thin_body_cut_from {
+                let lo = if body.shape == Shape::Naca0012 { 0.3 } else { 0.0 };
+                if !(x.is_finite() && (lo..=1.0).contains(&x)) {
+                    return Err(err(&f("thin_body_cut_from"), x, &format!("must lie in [{lo}, 1] (fraction of the body length from the head; a NACA0012's round nose, ahead of its thickest section at 0.3, is never cut)")));
+                }
+                if !body.thin_body_cut {
+                    return Err(err(&f("thin_body_cut_from"), x, "needs thin_body_cut = true"));
+                }
+            }
             if let Some(m) = body.mass {
                 if !(m.is_finite() && m > 0.0) {
                     return Err(err(&f("mass"), m, "must be a positive number (kg/m)"));

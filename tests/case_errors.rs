@@ -8,8 +8,12 @@ fn deltafish(args: &[&str]) -> (i32, String) {
 }
 
 fn expect_bad(sets: &[&str], needle: &[&str]) {
+    expect_bad_in("cases/taylor_green.toml", sets, needle);
+}
+
+fn expect_bad_in(case: &str, sets: &[&str], needle: &[&str]) {
     let dir = tempdir();
-    let mut args = vec!["run", "cases/taylor_green.toml", "--headless", "--out", dir.to_str().unwrap()];
+    let mut args = vec!["run", case, "--headless", "--out", dir.to_str().unwrap()];
     for s in sets {
         args.push("--set");
         args.push(s);
@@ -58,6 +62,16 @@ fn wrong_type_and_bad_values_are_refused() {
     expect_bad(&["domain.absorbing_layer=-0.1"], &["domain.absorbing_layer", "-0.1", "zero or a positive number (m)"]);
     expect_bad(&["domain.absorbing_layer=0.6"], &["domain.absorbing_layer", "0.6", "less than half the domain's smaller extent (0.5 m)"]);
     expect_bad(&["domain.absorbing_layer=0.1", "fluid.gravity=[0.0, -9.81]"], &["domain.absorbing_layer", "0.1", "must be 0 with gravity"]);
+}
+
+#[test]
+fn a_cut_start_outside_the_body_or_on_its_nose_is_refused() {
+    let fish = "cases/fish_towed.toml";
+    expect_bad_in(fish, &["bodies[0].thin_body_cut_from=0.2"], &["bodies[0].thin_body_cut_from", "0.2", "must lie in [0.3, 1]"]);
+    expect_bad_in(fish, &["bodies[0].thin_body_cut_from=1.5"], &["bodies[0].thin_body_cut_from", "1.5", "must lie in [0.3, 1]"]);
+    expect_bad_in(fish, &["bodies[0].thin_body_cut_from=0.6", "bodies[0].thin_body_cut=false"], &["bodies[0].thin_body_cut_from", "needs thin_body_cut = true"]);
+    let (code, out) = deltafish(&["explain", fish, "--set", "bodies[0].thin_body_cut_from=0.6"]);
+    assert_eq!(code, 0, "{out}");
 }
 
 #[test]

@@ -211,7 +211,10 @@ impl Body {
             let xs = |k: usize| l * k as f64 / m as f64;
             let k_max = (0..=m).max_by(|&a, &b| half(xs(a)).total_cmp(&half(xs(b)))).unwrap_or(0);
             let k_max = if naca.is_none() { 0 } else { k_max };
-            (k_max..=m).map(xs).find(|&x| 2.0 * half(x) < support).unwrap_or(l)
+            match c.thin_body_cut_from {
+                Some(f) => f * l,
+                None => (k_max..=m).map(xs).find(|&x| 2.0 * half(x) < support).unwrap_or(l),
+            }
         };
         // Ghosts: ahead of x_cut the fill of the outline, seen from both sides; from x_cut aft
         // each side has its own `layers` of ghosts, stacked from its face of the outline inwards
