@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Cycle means of a body's columns in bodies.csv (one row per step), weighted by Δt.
 
-usage: cycle_means.py RUN_DIR [--body NAME] [--period T] [--last K]
-Prints, per tail-beat period, the mean surge speed vx, force fx (thrust − drag), and power;
+usage: cycle_means.py RUN_DIR [--body NAME] [--period T] [--last K] [--parts]
+Prints, per tail-beat period, the mean surge speed vx, force fx (thrust − drag), and power
+(with --parts also fx's pressure and viscous parts);
 then the mean over the last K periods (default 3): the cruising speed of a free fish, the net
 thrust of a towed one. With --settle TOL (a fraction, e.g. 0.01) it also says from which period
 on the speed has settled: the earliest period k such that periods k..n (at least three) all lie
@@ -17,6 +18,7 @@ ap.add_argument("--body", default=None)
 ap.add_argument("--period", type=float, default=0.278)
 ap.add_argument("--last", type=int, default=3)
 ap.add_argument("--settle", type=float, default=None, metavar="TOL")
+ap.add_argument("--parts", action="store_true", help="also print fx_pressure and fx_viscous")
 a = ap.parse_args()
 rows = list(csv.reader(open(os.path.join(a.run_dir, "bodies.csv"))))
 names = [c.split(" [")[0] for c in rows[0]]
@@ -32,7 +34,11 @@ for k in range(n):
     w = sum(r[idt] for r in sel)
     m = [sum(r[c] * r[idt] for r in sel) / w for c in (iv, ifx, ip)]
     means.append(m)
-    print(f"period {k + 1:2d}: vx {m[0]:.4f} m/s  fx {m[1]:+.4f} N/m  power {m[2]:.3f} W/m")
+    parts = ""
+    if a.parts:
+        fp, fv = (sum(r[col(q)] * r[idt] for r in sel) / w for q in ("fx_pressure", "fx_viscous"))
+        parts = f"  (pressure {fp:+.4f}, viscous {fv:+.4f})"
+    print(f"period {k + 1:2d}: vx {m[0]:.4f} m/s  fx {m[1]:+.4f} N/m{parts}  power {m[2]:.3f} W/m")
 if a.settle is not None:
     v = [m[0] for m in means]
     settled = None  # (first period index, mean speed over it and after)
