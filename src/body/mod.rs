@@ -203,17 +203,16 @@ impl Body {
             Some(n) => n.half_thickness(x),
             None => plate_half,
         };
-        let x_cut = if !c.thin_body_cut {
-            l
-        } else {
-            // From the thickest section aft, the first x where 2 y_t < 2h.
-            let m = 2000;
-            let xs = |k: usize| l * k as f64 / m as f64;
-            let k_max = (0..=m).max_by(|&a, &b| half(xs(a)).total_cmp(&half(xs(b)))).unwrap_or(0);
-            let k_max = if naca.is_none() { 0 } else { k_max };
-            match c.thin_body_cut_from {
-                Some(f) => f * l,
-                None => (k_max..=m).map(xs).find(|&x| 2.0 * half(x) < support).unwrap_or(l),
+        let x_cut = match (c.thin_body_cut, c.thin_body_cut_from) {
+            (false, _) => l,
+            (true, Some(f)) => f * l,
+            (true, None) => {
+                // From the thickest section aft, the first x where 2 y_t < 2h.
+                let m = 2000;
+                let xs = |k: usize| l * k as f64 / m as f64;
+                let k_max = (0..=m).max_by(|&a, &b| half(xs(a)).total_cmp(&half(xs(b)))).unwrap_or(0);
+                let k_max = if naca.is_none() { 0 } else { k_max };
+                (k_max..=m).map(xs).find(|&x| 2.0 * half(x) < support).unwrap_or(l)
             }
         };
         // Ghosts: ahead of x_cut the fill of the outline, seen from both sides; from x_cut aft
