@@ -915,9 +915,12 @@ impl Case {
             }
             nonneg_f(&f("ramp"), body.ramp, "s")?;
             if let Some(x) = body.thin_body_cut_from {
-                let lo = if body.shape == Shape::Naca0012 { 0.3 } else { 0.0 };
+                let (lo, why) = match body.shape {
+                    Shape::Naca0012 => (0.3, "; a NACA0012's round nose, ahead of its thickest section at 0.3, is never cut"),
+                    Shape::Plate => (0.0, ""),
+                };
                 if !(x.is_finite() && (lo..=1.0).contains(&x)) {
-                    return Err(err(&f("thin_body_cut_from"), x, &format!("must lie in [{lo}, 1] (fraction of the body length from the head; a NACA0012's round nose, ahead of its thickest section at 0.3, is never cut)")));
+                    return Err(err(&f("thin_body_cut_from"), x, &format!("must lie in [{lo}, 1] (fraction of the body length from the head{why})")));
                 }
                 if !body.thin_body_cut {
                     return Err(err(&f("thin_body_cut_from"), x, "needs thin_body_cut = true"));
