@@ -190,6 +190,30 @@ pub struct BodyCfg {
     /// (`PressureReference`).
     #[serde(default = "d_pressure_reference")]
     pub pressure_reference: PressureReference,
+    /// Which form of eq. 10 the body's pressure force (eq. 20) takes for each fluid–ghost pair:
+    /// `sum` (default) or `fluid` (`PressureForm`).
+    #[serde(default = "d_pressure_form")]
+    pub pressure_form: PressureForm,
+}
+
+/// The form of eq. 10 in a body's pressure force (`bodies.pressure_form`).
+///
+/// Eq. 10's tensile switch gives an interior fluid particle in tension the difference form
+/// −(p_g − p_i), whose share against the ghosts is only O(h ∇p): the particle's own pressure,
+/// which is what presses on the body, sits in its self term p_i Σ_j ∇W_ij V_j and cancels
+/// against its fluid neighbours. Summed with the particle's own form, the body does not feel
+/// the pressure wherever the fluid next to it is in tension.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PressureForm {
+    /// The sum form −[(p_g − p̂) + (p_i − p̂)] for every pair: the discrete −∮ (p − p̂) n dS.
+    Sum,
+    /// The form the fluid particle itself takes in the momentum equation (sessions 1–13).
+    Fluid,
+}
+
+fn d_pressure_form() -> PressureForm {
+    PressureForm::Sum
 }
 
 /// The pressure a body's force is summed over (`bodies.pressure_reference`).

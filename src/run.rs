@@ -86,6 +86,7 @@ pub fn derived(case: &Case) -> serde_json::Value {
                 "free": free,
                 "coupling": if b.implicit { "implicit" } else { "explicit" },
                 "pressure_reference": if b.ambient_reference { "ambient" } else { "none" },
+                "pressure_form": if b.sum_form_force { "sum" } else { "fluid" },
                 "l_over_dx": b.length / p.dx,
                 "tail_peak_to_peak_m": b.undulation.map(|u| 2.0 * u.h_max),
                 "tail_beat_frequency_hz": b.undulation.map(|u| 1.0 / u.period),

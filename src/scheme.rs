@@ -80,7 +80,8 @@ pub fn absorbing_rate(x: V2, domain: &Domain, closed: [[bool; 2]; 2], d: f64, c0
 /// (pressure p_i, velocity u_i, classed interior or not) and particle j at r_ji = d, |d| = r:
 /// fluid–fluid with the tensile switch, fluid–ghost with eq. 10 on the ghost's extrapolated
 /// pressure (`momentum::wall_pressure_term`) and, for no-slip, u*_g.
-/// `rhs` and `body_forces` share it, so a body feels exactly what its fluid feels.
+/// `rhs` and the tests' reference use it; `body_forces` shares its viscous term and eq. 10 (in
+/// the sum form for the pressure by default: `case::PressureForm`).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn momentum_pair_terms(parts: &Particles, nf: usize, k_mu: f64, p_i: f64, u_i: V2, interior: bool, j: usize, d: V2, r: f64) -> (f64, f64) {
@@ -605,8 +606,11 @@ impl Solver {
     }
 
     /// Force, torque and power of the fluid on each body (model.md eqs. 20–21, the corrected
-    /// sign and K): F = −Σ_{i∈fluid} Σ_{j∈body} [F_ij + K μ π_ij] ∇_iW_ij V_i V_j, with the same
-    /// pair terms as the momentum equation; torque about the deformed body's centroid.
+    /// sign and K): F = −Σ_{i∈fluid} Σ_{j∈body} [F_ij + K μ π_ij] ∇_iW_ij V_i V_j, with the
+    /// momentum equation's viscous term and, for the pressure, eq. 10's sum form on the
+    /// pressures less p̂ for every pair (`PressureForm::Sum`, default; `Fluid`: the form the fluid
+    /// particle takes, which misses the pressure of interior fluid in tension); torque about the
+    /// deformed body's centroid.
     /// Call right after `rhs`.
     pub fn body_forces(&mut self) {
         if self.bodies.is_empty() {
@@ -627,6 +631,7 @@ impl Solver {
             let mat = &body.mat;
             let rc = body.centroid;
             let implicit = body.implicit;
+            let sum_form_force = body.sum_form_force;
             // p̂(x) = a + ρ0 g·(x − r_c) (`PressureReference::Ambient`), else 0.
             let pg = if body.ambient_reference { self.params.gravity * self.params.eos.rho0 } else { V2::zeros() };
             let pa = if body.ambient_reference { ambient_pressure(parts, vol, body, self.params.kernel.support(), pg) } else { 0.0 };
@@ -638,9 +643,9 @@ impl Solver {
                 .map(|i| {
                     let (pi, ui) = (parts.p[i], parts.u[i]);
                     let interior = parts.class[i] == SurfaceClass::Interior;
-                    // Eq. 10's form is the one the fluid particle takes (from its own pressure);
-                    // the pressures are those less p̂.
-                    let sum_form = momentum::sum_form(pi, interior);
+                    // Eq. 10's sum form (`PressureForm::Sum`), or the one the fluid particle
+                    // takes from its own pressure; the pressures are those less p̂.
+                    let sum_form = sum_form_force || momentum::sum_form(pi, interior);
                     let pi_r = pi - phat(parts.x[i]);
                     let mut f = BodyForce::default();
                     let mut jac = [[0.0; 3]; 3];
@@ -1115,6 +1120,35 @@ mod tests {
             s.body_forces();
             (s.bodies[0].force.f_pressure, s.bodies[0].force.per_pa.x)
         })
+    }
+
+    #[test]
+    fn a_body_feels_a_pressure_gradient_in_tension_as_in_compression() {
+        // p = p0 + G (x − 1 m), G = 1 kPa/m, without gravity: −∮ p n dS = −G A x̂ whatever p0
+        // (divergence theorem). With p0 = −3 kPa every fluid particle round the fish is in
+        // tension, and an interior one takes eq. 10's difference form, whose share against the
+        // ghosts misses its own pressure: summed in the fluid's own form the body feels the
+        // gradient wrongly. Measured at L/Δx = 25 (t = 0, ambient reference, c0 = 100 m/s),
+        // Fx/(−G A): sum form 0.9939 at +3 kPa, 0.9951 at −3 kPa; fluid form 0.9939 at +3 kPa
+        // and −0.497 at −3 kPa (half the force, backwards). Tolerance 0.02 (0.6 % measured).
+        let (g, a) = (1000.0, 0.08221 * 0.37 * 0.37);
+        let mut got = vec![];
+        for form in ["sum", "fluid"] {
+            for p0 in [3000.0, -3000.0] {
+                let set = format!("bodies[0].pressure_form=\"{form}\"");
+                // c0 = 100 m/s: the density within 0.03 % of ρ0, the volumes alike at ±p0.
+                let [(amb, _), _] = force_of(&[&set, "fluid.u_ref=10.0"], |x| p0 + g * (x.x - 1.0));
+                got.push((form, p0, amb.x / (-g * a)));
+            }
+        }
+        eprintln!("Fx/(−G A) by (form, p0): {got:?}");
+        for &(form, p0, r) in &got {
+            if form == "sum" || p0 > 0.0 {
+                assert!((r - 1.0).abs() < 0.02, "{form} form at p0 = {p0} Pa: Fx = {r} of −G A");
+            } else {
+                assert!(r < 0.5, "the fluid form in tension was measured to feel −0.50 of the gradient (the reason for the sum form): {r} of −G A");
+            }
+        }
     }
 
     #[test]

@@ -367,8 +367,10 @@ fn an_undulating_body_in_a_vacuum_keeps_zero_momentum() {
 #[test]
 fn the_fish_accelerates_head_first_from_rest() {
     // fish.toml at its default L/Δx = 25 for four periods. Measured (cycle-mean surge speed,
-    // periods 1–4): 0.071, 0.272, 0.387, 0.457 m/s, head first (+x), the head 0.330 m forward,
-    // with the tank's absorbing layer (session 9; without it 0.069, 0.277, 0.365, 0.414 and
+    // periods 1–4): 0.048, 0.239, 0.345, 0.370 m/s, head first (+x), the head 0.278 m forward,
+    // with the body's pressure force in eq. 10's sum form (session 14, `bodies.pressure_form`;
+    // in the fluid's own form, which lost the pressure of fluid in tension: 0.071, 0.272, 0.387,
+    // 0.457 and 0.330 m), with the tank's absorbing layer (session 9; without it 0.069, 0.277, 0.365, 0.414 and
     // 0.312 m), the force summed over the pressure less its ambient reference (session 8; 0.071, 0.287,
     // 0.370, 0.399 and 0.313 m over the raw pressure, which felt the closed tank's mean pressure
     // as a drag; 0.066, 0.266, 0.349, 0.339 and 0.283 m with the fluid cleared Δx/2 round the body).
@@ -385,7 +387,7 @@ fn the_fish_accelerates_head_first_from_rest() {
     assert_eq!(v.len(), 4);
     assert!(v[0] > 0.0 && v[1] > v[0] && v[2] > v[1], "accelerates head first: {v:?}");
     assert!(fx[0] > 0.0 && fx[1] > 0.0, "thrust while accelerating: {fx:?}");
-    assert!(v[3] > 0.25 && v[3] < 0.6, "period-4 speed {:.3} m/s (measured 0.457)", v[3]);
+    assert!(v[3] > 0.25 && v[3] < 0.6, "period-4 speed {:.3} m/s (measured 0.370)", v[3]);
     // The pressure thrust split by quarters of the body adds up to fx_pressure, period by period.
     let fp = cycle_means(&dir, "body.fish.fx_pressure", 0.278);
     let q: Vec<Vec<f64>> = (1..=4).map(|k| cycle_means(&dir, &format!("body.fish.fx_pressure_q{k}"), 0.278)).collect();
@@ -396,14 +398,17 @@ fn the_fish_accelerates_head_first_from_rest() {
     }
     let x = s.last("body.fish.x").unwrap();
     eprintln!("head at {x:.4} m");
-    assert!(x > 0.74 + 0.2, "the head moved forward to {x:.3} m (measured 1.070)");
+    assert!(x > 0.74 + 0.2, "the head moved forward to {x:.3} m (measured 1.018)");
     std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
 fn a_fish_free_to_recoil_swims_with_a_bounded_yaw() {
     // fish.toml free in x, y and yaw (two periods, L/Δx = 25, implicit coupling: the default
-    // here): the fluid's torque turns the body about its centroid. Measured (before the tank's absorbing layer): max |θ| 0.087 rad,
+    // here): the fluid's torque turns the body about its centroid. Measured (session 14, the
+    // body's pressure force in eq. 10's sum form): max |θ| 0.059 rad, max |ω| 1.46 rad/s,
+    // cycle-mean head speed 0.012 then 0.028 m/s. Earlier (the fluid's own form, before the
+    // tank's absorbing layer): max |θ| 0.087 rad,
     // max |ω| 1.51 rad/s (in a vacuum the same undulation recoils at up to 1.19 rad/s: the fluid
     // pushing back on the tail adds to the recoil), cycle-mean head speed 0.015 then 0.070 m/s
     // (surge only: 0.071, 0.287). With the explicit coupling: 0.058 rad, 1.40 rad/s, 0.015 and
@@ -507,15 +512,18 @@ fn the_implicit_coupling_jacobian_is_the_force_s_derivative() {
 
 #[test]
 fn a_light_fish_free_in_heave_and_yaw_stays_bounded_at_coarse_resolution() {
-    // The three-dof fish at L/Δx = 20 for 0.3 s. With the explicit coupling (the ghosts placed
-    // with the stage before's acceleration) the yaw runs away: measured here, blow-up at
-    // t = 0.20 s with |ω| 54 rad/s and |Fy| 1.8e6 N/m (in a `deltafish run` with output every
-    // 0.0278 s at t = 0.044 s; a smaller Δt does not help: CFL 0.6, 0.047 s). Implicit (the
-    // default with heave or yaw free): measured max |θ| 0.061 rad, |ω| 1.50 rad/s, |Fy| 13.0 N/m.
+    // The three-dof fish at L/Δx = 15 for 0.3 s. With the explicit coupling (the ghosts placed
+    // with the stage before's acceleration) the yaw runs away: measured here, max |θ| 2.54 rad,
+    // |ω| 121 rad/s, |Fy| 8.7e4 N/m by t = 0.3 s (a `deltafish run` blows up at t = 0.036 s).
+    // Implicit (the default with heave or yaw free) runs it: measured max |θ| 0.060 rad,
+    // |ω| 1.72 rad/s, |Fy| 21.8 N/m. (Until session 14,
+    // with the body's pressure force in the fluid's own form of eq. 10, the explicit loop already
+    // ran away at L/Δx = 20, at t = 0.20 s here; with the sum form it runs 0.3 s there: max |θ|
+    // 0.057 rad, |ω| 1.41 rad/s, |Fy| 12.9 N/m, measured.)
     for (coupling, bounded) in [("explicit", false), ("implicit", true)] {
         let case = load(
             "cases/fish.toml",
-            &["discretisation.dx=0.0185", "time.t_end=0.3", "bodies[0].free=[\"x\", \"y\", \"yaw\"]", &format!("bodies[0].coupling=\"{coupling}\"")],
+            &["discretisation.dx=0.0247", "time.t_end=0.3", "bodies[0].free=[\"x\", \"y\", \"yaw\"]", &format!("bodies[0].coupling=\"{coupling}\"")],
         );
         let mut s = deltafish::run::build(&case);
         let (mut theta, mut omega, mut fy) = (0.0f64, 0.0f64, 0.0f64);

@@ -144,6 +144,9 @@ pub struct Body {
     /// Sum the force over the pressure less the ambient reference round the body and add the
     /// reference's exact force (`bodies.pressure_reference = "ambient"`).
     pub ambient_reference: bool,
+    /// The pressure force takes eq. 10's sum form for every pair (`bodies.pressure_form = "sum"`),
+    /// else the fluid particle's own form.
+    pub sum_form_force: bool,
 }
 
 /// Mass distribution of the deformed shape in the body frame at one time, from the body's
@@ -302,6 +305,7 @@ impl Body {
             },
             jac: [[0.0; 3]; 3],
             ambient_reference: c.pressure_reference == crate::case::PressureReference::Ambient,
+            sum_form_force: c.pressure_form == crate::case::PressureForm::Sum,
         };
         b.inertia = b.inertia_at(0.0);
         b.rc0 = b.x0 + b.to_lab_vec(b.inertia.qc[0]);
