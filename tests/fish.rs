@@ -435,7 +435,8 @@ fn a_fish_free_to_recoil_swims_with_a_bounded_yaw() {
 fn a_still_foil_feels_its_buoyancy_and_no_sideways_force() {
     // foil_still.toml at its default L/Δx = 50 (closed tank, so no sloshing rocks the force): the
     // Δt-weighted mean force over 0.5–1.5 s. Issue 5: Fy within 3 % of ρ0 g A, |Fx| < 1 % of it.
-    // Measured: Fy/(ρ0 g A) = 1.020, Fx/(ρ0 g A) = 0.0061 with the force summed over the pressure
+    // Measured: Fy/(ρ0 g A) = 1.020, Fx/(ρ0 g A) = 0.0037 (0.0061 with session 13's fluid form of
+    // eq. 10, `bodies.pressure_form`) with the force summed over the pressure
     // less its ambient reference (`bodies.pressure_reference`, default; session 8); 1.018 (1.024 over
     // 0.5–3 s) and 0.0025 with the raw pressure (`"none"`). With the fluid
     // cleared Δx/2 round the outline at the start (the earlier rule) the first layer stayed
