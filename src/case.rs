@@ -174,6 +174,12 @@ pub struct BodyCfg {
     /// starts"): a knob for that study, not a tuning parameter.
     #[serde(default)]
     pub thin_body_cut_from: Option<f64>,
+    /// Where the cut ends, as a fraction of L from the head (–); default 1 (the tail). Aft of it
+    /// the body is one fill seen from both sides, so the pressure jump the cut carries falls to
+    /// zero over the last (1 − this) L: a numerical Kutta condition at the trailing edge (README
+    /// "Where the sound speed enters"). A knob for that study, not a tuning parameter.
+    #[serde(default)]
+    pub thin_body_cut_to: Option<f64>,
     /// What fluid behind the tail (x > L in the body frame) sees of the cut part's per-side
     /// ghosts: `hidden` (default) or `own_side` (`TailGhosts`; README "Behind the tail").
     #[serde(default = "d_tail_ghosts")]
@@ -974,6 +980,23 @@ impl Case {
                 }
                 if !body.thin_body_cut {
                     return Err(err(&f("thin_body_cut_from"), x, "needs thin_body_cut = true"));
+                }
+            }
+            if let Some(x) = body.thin_body_cut_to {
+                let start = match body.shape {
+                    Shape::Naca0012 => 0.3,
+                    Shape::Plate => 0.0,
+                };
+                let lo = body.thin_body_cut_from.unwrap_or(start);
+                if !(x.is_finite() && x > lo && x <= 1.0) {
+                    return Err(err(
+                        &f("thin_body_cut_to"),
+                        x,
+                        &format!("must lie in ({lo}, 1] (fraction of the body length from the head, aft of where the cut starts; an automatic start is at {start} or aft of it)"),
+                    ));
+                }
+                if !body.thin_body_cut {
+                    return Err(err(&f("thin_body_cut_to"), x, "needs thin_body_cut = true"));
                 }
             }
             if body.tail_ghosts != TailGhosts::Hidden && !body.thin_body_cut {

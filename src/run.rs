@@ -82,6 +82,7 @@ pub fn derived(case: &Case) -> serde_json::Value {
                 "inertia_about_centroid_kg_m": b.inertia.ic,
                 "ghosts": b.mat.len(),
                 "thin_body_cut_from_x_over_l": b.x_cut / b.length,
+                "thin_body_cut_to_x_over_l": b.x_cut_end / b.length,
                 "tail_ghosts": if b.tail_own_side { "own_side" } else { "hidden" },
                 "free": free,
                 "coupling": if b.implicit { "implicit" } else { "explicit" },

@@ -70,6 +70,9 @@ fn a_cut_start_outside_the_body_or_on_its_nose_is_refused() {
     expect_bad_in(fish, &["bodies[0].thin_body_cut_from=0.2"], &["bodies[0].thin_body_cut_from", "0.2", "must lie in [0.3, 1]"]);
     expect_bad_in(fish, &["bodies[0].thin_body_cut_from=1.5"], &["bodies[0].thin_body_cut_from", "1.5", "must lie in [0.3, 1]"]);
     expect_bad_in(fish, &["bodies[0].thin_body_cut_from=0.6", "bodies[0].thin_body_cut=false"], &["bodies[0].thin_body_cut_from", "needs thin_body_cut = true"]);
+    expect_bad_in(fish, &["bodies[0].thin_body_cut_to=1.5"], &["bodies[0].thin_body_cut_to", "1.5", "must lie in (0.3, 1]"]);
+    expect_bad_in(fish, &["bodies[0].thin_body_cut_from=0.6", "bodies[0].thin_body_cut_to=0.5"], &["bodies[0].thin_body_cut_to", "0.5", "must lie in (0.6, 1]"]);
+    expect_bad_in(fish, &["bodies[0].thin_body_cut_to=0.9", "bodies[0].thin_body_cut=false"], &["bodies[0].thin_body_cut_to", "needs thin_body_cut = true"]);
     let (code, out) = deltafish(&["explain", fish, "--set", "bodies[0].thin_body_cut_from=0.6"]);
     assert_eq!(code, 0, "{out}");
 }

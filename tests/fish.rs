@@ -246,6 +246,38 @@ fn behind_the_tail_fluid_sees_one_side_s_ghosts_or_none() {
     }
 }
 
+#[test]
+fn a_cut_that_ends_ahead_of_the_tail_lets_the_last_part_be_seen_from_both_sides() {
+    // `thin_body_cut_to = 0.9`: fluid pairs crossing the midline are cut at 0.6 L but not at
+    // 0.95 L, and aft of 0.9 L the columns are one fill on the midline (side 0), seen from both
+    // sides; without it the last columns carry per-side layers only.
+    for to in [None, Some(0.9)] {
+        let mut sets = vec!["bodies[0].undulation.h_max=0.0".to_string()];
+        if let Some(f) = to {
+            sets.push(format!("bodies[0].thin_body_cut_to={f}"));
+        }
+        let sets: Vec<&str> = sets.iter().map(|s| s.as_str()).collect();
+        let case = load("cases/fish_towed.toml", &sets);
+        let dx = case.discretisation.dx;
+        let (_, bodies) = deltafish::setup::particles_and_bodies(&case);
+        let b = &bodies[0];
+        let lab = |x: f64, y: f64| b.x + b.to_lab_vec(deltafish::V2::new(x, y));
+        let across = |x: f64| b.crosses(lab(x * L, 1.5 * dx), lab(x * L, -1.5 * dx), 0, 0, 0.0);
+        assert!(across(0.6), "{to:?}: a pair across the midline at 0.6 L is cut");
+        let aft: Vec<i8> = (0..b.mat.len()).filter(|&k| b.mat[k].x > 0.9 * L).map(|k| b.side[k]).collect();
+        match to {
+            None => {
+                assert!(across(0.95), "the cut reaches the tail by default");
+                assert!(!aft.is_empty() && aft.iter().all(|&sd| sd != 0), "per-side layers to the tail: {aft:?}");
+            }
+            Some(_) => {
+                assert!(!across(0.95), "no cut aft of thin_body_cut_to");
+                assert!(!aft.is_empty() && aft.iter().all(|&sd| sd == 0), "one fill aft of the cut's end: {aft:?}");
+            }
+        }
+    }
+}
+
 /// Ghost k's velocity and acceleration from `at(body, t, k)` against central differences of
 /// its position and velocity, for every `stride`-th ghost.
 fn assert_time_derivatives(

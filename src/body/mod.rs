@@ -115,6 +115,9 @@ pub struct Body {
     /// Ahead of it the body is thick enough to keep the two sides apart by itself (and the
     /// round nose must not be cut: fluid ahead of it sees both halves). L = no cut.
     pub x_cut: f64,
+    /// Where the cut ends (m, ≤ L; `bodies.thin_body_cut_to`): aft of it the body is one fill
+    /// seen from both sides.
+    pub x_cut_end: f64,
     /// Fluid behind the tail sees its own side's ghosts (`bodies.tail_ghosts = "own_side"`).
     pub tail_own_side: bool,
     /// Head position X (m), velocity V (m/s), acceleration A (m/s²) of the body frame.
@@ -234,6 +237,7 @@ impl Body {
         // kernel), and seen only by the fluid on that side: each side keeps a full kernel
         // support and the pressure jump across the body.
         let layers = (support / dx - 1e-9).ceil().max(1.0) as usize;
+        let x_cut_end = if x_cut < l { c.thin_body_cut_to.map_or(l, |f| f * l) } else { l };
         let mut mat = Vec::with_capacity(pts.len());
         let mut side = Vec::with_capacity(pts.len());
         for &(s, n) in &pts {
@@ -245,10 +249,20 @@ impl Body {
         let ni = (l / dx).ceil() as usize;
         for i in 0..ni {
             let s = (i as f64 + 0.5) * dx;
-            if s < x_cut || s > l {
+            if s < x_cut {
                 continue;
             }
             let yt = half(s);
+            if s > x_cut_end {
+                // Aft of the cut's end: the column's fill, at least one ghost on the midline,
+                // seen from both sides (so the pressure jump falls to zero there).
+                let k = ((2.0 * yt / dx).round() as usize).max(1);
+                for j in 0..k {
+                    mat.push(V2::new(s, (j as f64 - 0.5 * (k as f64 - 1.0)) * dx));
+                    side.push(0);
+                }
+                continue;
+            }
             for sd in [1i8, -1] {
                 for k in 0..layers {
                     mat.push(V2::new(s, sd as f64 * (yt - (k as f64 + 0.5) * dx)));
@@ -289,6 +303,7 @@ impl Body {
             area,
             no_slip: c.condition == crate::case::WallCondition::NoSlip,
             x_cut,
+            x_cut_end,
             tail_own_side: c.tail_ghosts == crate::case::TailGhosts::OwnSide,
             x: x0,
             v: V2::zeros(),
@@ -661,7 +676,8 @@ impl Body {
 
     /// Whether the segment from lab point a to lab point b crosses this body's midline where the
     /// body is thin (the pair is cut). `sa`, `sb`: the side (±1) of an end that is one of this
-    /// body's ghosts, else 0. The segment is clipped to x_cut ≤ x ≤ L, and the side of each
+    /// body's ghosts, else 0. The segment is clipped to x_cut ≤ x ≤ x_cut_end (L unless
+    /// `thin_body_cut_to` ends the cut ahead of the tail), and the side of each
     /// clipped end is the sign of y − h(x, t); a ghost's own end takes its material side.
     /// Behind the tail (x > L) the body is an edge of no thickness and each side's ghost layers
     /// reach past the other face, so fluid there would count both them and the fluid they
@@ -699,14 +715,15 @@ impl Body {
             return true;
         }
         let dq = qb - qa;
+        let x1 = self.x_cut_end;
         let (mut t0, mut t1) = (0.0f64, 1.0f64);
         if dq.x.abs() < 1e-14 * l {
-            if qa.x < x0 || qa.x > l {
+            if qa.x < x0 || qa.x > x1 {
                 return false;
             }
         } else {
             let ta = (x0 - qa.x) / dq.x;
-            let tb = (l - qa.x) / dq.x;
+            let tb = (x1 - qa.x) / dq.x;
             let (lo, hi) = if ta < tb { (ta, tb) } else { (tb, ta) };
             t0 = t0.max(lo);
             t1 = t1.min(hi);
