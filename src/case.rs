@@ -176,8 +176,9 @@ pub struct BodyCfg {
     pub thin_body_cut_from: Option<f64>,
     /// Where the cut ends, as a fraction of L from the head (–); default 1 (the tail). Aft of it
     /// the body is one fill seen from both sides, so the pressure jump the cut carries falls to
-    /// zero over the last (1 − this) L: a numerical Kutta condition at the trailing edge (README
-    /// "Where the sound speed enters"). A knob for that study, not a tuning parameter.
+    /// zero over the last (1 − this) L: tried as a numerical Kutta condition at the trailing edge
+    /// and measured worse (at 0.9: more drag, the same sound-speed dependence; README "Where the
+    /// sound speed enters"). A knob for that study, not a tuning parameter.
     #[serde(default)]
     pub thin_body_cut_to: Option<f64>,
     /// What fluid behind the tail (x > L in the body frame) sees of the cut part's per-side
@@ -208,7 +209,9 @@ pub struct BodyCfg {
 /// −(p_g − p_i), whose share against the ghosts is only O(h ∇p): the particle's own pressure,
 /// which is what presses on the body, sits in its self term p_i Σ_j ∇W_ij V_j and cancels
 /// against its fluid neighbours. Summed with the particle's own form, the body does not feel
-/// the pressure wherever the fluid next to it is in tension.
+/// the pressure wherever the fluid next to it is in tension. Measured (`scheme::tests`, the
+/// fish at t = 0 in a linear field p0 + G x): Fx/(−G A) 0.994 at p0 = ±3 kPa with `sum`;
+/// 0.994 at +3 kPa but −0.497 at −3 kPa with `fluid`.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum PressureForm {
