@@ -210,7 +210,7 @@ pub struct BodyCfg {
 /// which is what presses on the body, sits in its self term p_i Σ_j ∇W_ij V_j and cancels
 /// against its fluid neighbours. Summed with the particle's own form, the body does not feel
 /// the pressure wherever the fluid next to it is in tension. Measured (`scheme::tests`, the
-/// fish at t = 0 in a linear field p0 + G x): Fx/(−G A) 0.994 at p0 = ±3 kPa with `sum`;
+/// fish at t = 0 in a linear field p0 + G x): Fx/(−G A) 0.994 / 0.995 at p0 = ±3 kPa with `sum`;
 /// 0.994 at +3 kPa but −0.497 at −3 kPa with `fluid`.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
