@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Pressure of the fluid beside a body, by region of its material coordinate s, from a run's
-VTK output (`--set output.vtk=true`; needs pip `vtk` and numpy).
+VTK output (`--set output.vtk=true`; needs numpy; reads the files with wake_mean.py's reader).
 
 usage: body_pressure.py RUN DX [T0 T1] [--body NAME] [--length L]
 For each output frame with T0 < t <= T1 (default 0.556–1.39 s: periods 3–5 of T = 0.278 s), the
@@ -9,37 +9,28 @@ fluid particles within 1.5 DX of the body's ghosts of s/L in [0.9, tail], [0.75,
 lowest, the mean 5th percentile and the mean number of particles. README, "The body's force in
 tension": the suction at the tail tip grows like c0.
 """
-import re
-import numpy as np
-import vtk
-from vtk.util.numpy_support import vtk_to_numpy as v2n
-
 import argparse
+import os
+
+import numpy as np
+
+from wake_mean import frames, read_vtp
+
 ap = argparse.ArgumentParser()
 ap.add_argument("run"); ap.add_argument("dx", type=float)
 ap.add_argument("t0", type=float, nargs="?", default=0.556); ap.add_argument("t1", type=float, nargs="?", default=1.39)
 ap.add_argument("--body", default="fish"); ap.add_argument("--length", type=float, default=0.37)
 a_ = ap.parse_args()
 run, dx, t0, t1, L = a_.run, a_.dx, a_.t0, a_.t1, a_.length
-def read(path):
-    r = vtk.vtkXMLPolyDataReader(); r.SetFileName(path); r.Update(); o = r.GetOutput()
-    pd = o.GetPointData()
-    arr = {pd.GetArrayName(k): v2n(pd.GetArray(k)) for k in range(pd.GetNumberOfArrays())}
-    return v2n(o.GetPoints().GetData())[:, :2], arr
-times = {}
-for line in open(f"{run}/vtk/particles.pvd"):
-    m = re.search(r'timestep="([^"]+)".*file="([^"]+)"', line)
-    if m: times[m.group(2)] = float(m.group(1))
 regions = {"0.9L-tail": (0.9, 1.01), "0.75-0.9L": (0.75, 0.9), "0.4-0.6L": (0.4, 0.6)}
 acc = {k: [] for k in regions}
-for f, t in sorted(times.items(), key=lambda kv: kv[1]):
+for t, path in sorted(frames(os.path.join(run, "vtk"))):
     if not (t0 < t <= t1): continue
-    x, a = read(f"{run}/vtk/{f}")
+    a = read_vtp(path)
     fl = a["kind"] == 0  # fluid
-    xf, pf = x[fl], a["pressure"][fl]
-    bf = f.replace("particles_", f"body_{a_.body}_")
-    xb, b = read(f"{run}/vtk/{bf}")
-    s = b["material_s"] / L
+    xf, pf = a["position"][fl][:, :2], a["pressure"][fl]
+    b = read_vtp(path.replace("particles_", f"body_{a_.body}_"))
+    xb, s = b["position"][:, :2], b["material_s"] / L
     for k, (lo, hi) in regions.items():
         g = xb[(s >= lo) & (s < hi)]
         # the fluid within 1.5 dx of a ghost of the region
