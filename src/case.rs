@@ -973,23 +973,20 @@ impl Case {
                 return Err(err(&f("heading"), body.heading, "must be a finite number (degrees)"));
             }
             nonneg_f(&f("ramp"), body.ramp, "s")?;
+            // The earliest the cut may start (× L): a NACA0012's round nose is never cut.
+            let (start, why) = match body.shape {
+                Shape::Naca0012 => (0.3, "; a NACA0012's round nose, ahead of its thickest section at 0.3, is never cut"),
+                Shape::Plate => (0.0, ""),
+            };
             if let Some(x) = body.thin_body_cut_from {
-                let (lo, why) = match body.shape {
-                    Shape::Naca0012 => (0.3, "; a NACA0012's round nose, ahead of its thickest section at 0.3, is never cut"),
-                    Shape::Plate => (0.0, ""),
-                };
-                if !(x.is_finite() && (lo..=1.0).contains(&x)) {
-                    return Err(err(&f("thin_body_cut_from"), x, &format!("must lie in [{lo}, 1] (fraction of the body length from the head{why})")));
+                if !(x.is_finite() && (start..=1.0).contains(&x)) {
+                    return Err(err(&f("thin_body_cut_from"), x, &format!("must lie in [{start}, 1] (fraction of the body length from the head{why})")));
                 }
                 if !body.thin_body_cut {
                     return Err(err(&f("thin_body_cut_from"), x, "needs thin_body_cut = true"));
                 }
             }
             if let Some(x) = body.thin_body_cut_to {
-                let start = match body.shape {
-                    Shape::Naca0012 => 0.3,
-                    Shape::Plate => 0.0,
-                };
                 let lo = body.thin_body_cut_from.unwrap_or(start);
                 if !(x.is_finite() && x > lo && x <= 1.0) {
                     return Err(err(

@@ -688,14 +688,7 @@ impl Solver {
             let mut tot = BodyForce::default();
             let mut jac = [[0.0; 3]; 3];
             for (f, jf) in per {
-                tot.f_pressure += f.f_pressure;
-                tot.f_viscous += f.f_viscous;
-                tot.torque += f.torque;
-                tot.power += f.power;
-                tot.per_pa += f.per_pa;
-                for (a, b) in tot.fx_pressure_quarters.iter_mut().zip(f.fx_pressure_quarters) {
-                    *a += b;
-                }
+                tot.add_scaled(1.0, &f);
                 for (r, rf) in jac.iter_mut().zip(jf) {
                     for (e, ef) in r.iter_mut().zip(rf) {
                         *e += ef;

@@ -256,9 +256,8 @@ impl Body {
             if s > x_cut_end {
                 // Aft of the cut's end: the column's fill, at least one ghost on the midline,
                 // seen from both sides (so the pressure jump falls to zero there).
-                let k = ((2.0 * yt / dx).round() as usize).max(1);
-                for j in 0..k {
-                    mat.push(V2::new(s, (j as f64 - 0.5 * (k as f64 - 1.0)) * dx));
+                for (s, n) in column(s, ((2.0 * yt / dx).round() as usize).max(1), dx) {
+                    mat.push(V2::new(s, n));
                     side.push(0);
                 }
                 continue;
@@ -768,12 +767,14 @@ pub fn fill_columns(length: f64, dx: f64, half: impl Fn(f64) -> f64) -> Vec<(f64
         if s > length {
             break;
         }
-        let k = (2.0 * half(s) / dx).round() as usize;
-        for j in 0..k {
-            pts.push((s, (j as f64 - 0.5 * (k as f64 - 1.0)) * dx));
-        }
+        pts.extend(column(s, (2.0 * half(s) / dx).round() as usize, dx));
     }
     pts
+}
+
+/// The k material points (s, n) of one fill column at s: spaced Δx and centred on the midline.
+fn column(s: f64, k: usize, dx: f64) -> impl Iterator<Item = (f64, f64)> {
+    (0..k).map(move |j| (s, (j as f64 - 0.5 * (k as f64 - 1.0)) * dx))
 }
 
 /// The thin-body pair cut for a pair loop: per-particle bit masks of the bodies whose frame box
