@@ -60,7 +60,11 @@ pub struct LoggingCost {
 pub fn logging_cost(case: &Case, steps: u64) -> LoggingCost {
     use crate::frame::Sink;
     use crate::run::{run_with, Options};
-    let opts = Options { out_dir: None, progress: false, max_steps: Some(steps) };
+    let opts = Options {
+        out_dir: None,
+        progress: false,
+        max_steps: Some(steps),
+    };
     let t0 = Instant::now();
     let a = run_with(case, &opts, &mut []).expect("headless run");
     let headless = t0.elapsed().as_secs_f64();

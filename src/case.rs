@@ -31,7 +31,11 @@ impl fmt::Display for CaseError {
 impl std::error::Error for CaseError {}
 
 fn err(field: &str, value: impl fmt::Display, allowed: &str) -> CaseError {
-    CaseError { field: field.into(), value: value.to_string(), allowed: allowed.into() }
+    CaseError {
+        field: field.into(),
+        value: value.to_string(),
+        allowed: allowed.into(),
+    }
 }
 
 /// The whole case.
@@ -366,7 +370,10 @@ impl ProbeCfg {
                 (0..n)
                     .map(|k| {
                         let f = (k as f64 + 0.5) / n as f64;
-                        [self.at[0] + f * (b[0] - self.at[0]), self.at[1] + f * (b[1] - self.at[1])]
+                        [
+                            self.at[0] + f * (b[0] - self.at[0]),
+                            self.at[1] + f * (b[1] - self.at[1]),
+                        ]
                     })
                     .collect()
             }
@@ -783,16 +790,19 @@ pub enum LoadError {
 impl Case {
     /// Read, override (`KEY=VALUE` with a dotted TOML path), deserialize and validate a case.
     pub fn load(path: &Path, sets: &[String]) -> Result<Case, LoadError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| LoadError::Io { path: path.display().to_string(), source: e })?;
+        let text = std::fs::read_to_string(path).map_err(|e| LoadError::Io {
+            path: path.display().to_string(),
+            source: e,
+        })?;
         Self::from_toml(&text, &path.display().to_string(), sets)
     }
 
     /// As `load`, from text; `origin` names it in messages.
     pub fn from_toml(text: &str, origin: &str, sets: &[String]) -> Result<Case, LoadError> {
-        let mut value: toml::Table = text
-            .parse::<toml::Table>()
-            .map_err(|e| LoadError::Syntax { path: origin.into(), msg: e.to_string() })?;
+        let mut value: toml::Table = text.parse::<toml::Table>().map_err(|e| LoadError::Syntax {
+            path: origin.into(),
+            msg: e.to_string(),
+        })?;
         for s in sets {
             apply_set(&mut value, s)?;
         }
@@ -800,7 +810,11 @@ impl Case {
             let path = e.path().to_string();
             let inner = e.into_inner().to_string();
             let inner = inner.trim().to_string();
-            LoadError::Field(CaseError { field: path, value: String::new(), allowed: inner })
+            LoadError::Field(CaseError {
+                field: path,
+                value: String::new(),
+                allowed: inner,
+            })
         })?;
         case.validate()?;
         Ok(case)
@@ -863,9 +877,16 @@ impl Case {
             }
         }
         if self.name.is_empty()
-            || !self.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+            || !self
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
         {
-            return Err(err("name", format!("{:?}", self.name), "must be non-empty: letters, digits, `_` or `-`"));
+            return Err(err(
+                "name",
+                format!("{:?}", self.name),
+                "must be non-empty: letters, digits, `_` or `-`",
+            ));
         }
         let d = &self.domain;
         for k in 0..2 {
@@ -874,7 +895,10 @@ impl Case {
                 return Err(err(
                     &format!("domain.max[{k}]"),
                     d.max[k],
-                    &format!("must be finite and greater than domain.min[{k}] = {} (the {ax} extent, m)", d.min[k]),
+                    &format!(
+                        "must be finite and greater than domain.min[{k}] = {} (the {ax} extent, m)",
+                        d.min[k]
+                    ),
                 ));
             }
         }
@@ -887,7 +911,11 @@ impl Case {
         }
         for k in 0..2 {
             if !self.fluid.gravity[k].is_finite() {
-                return Err(err(&format!("fluid.gravity[{k}]"), self.fluid.gravity[k], "must be a finite number (m/s²)"));
+                return Err(err(
+                    &format!("fluid.gravity[{k}]"),
+                    self.fluid.gravity[k],
+                    "must be a finite number (m/s²)",
+                ));
             }
         }
         let pb = self.fluid.background_pressure;
@@ -895,13 +923,25 @@ impl Case {
             return Err(err("fluid.background_pressure", pb, "must be a finite number (Pa)"));
         }
         if pb != 0.0 {
-            let open: Vec<&str> = [(Side::Left, 0, "left"), (Side::Right, 0, "right"), (Side::Bottom, 1, "bottom"), (Side::Top, 1, "top")]
-                .into_iter()
-                .filter(|&(side, k, _)| !d.periodic[k] && !self.has_wall(side))
-                .map(|(_, _, name)| name)
-                .collect();
+            let open: Vec<&str> = [
+                (Side::Left, 0, "left"),
+                (Side::Right, 0, "right"),
+                (Side::Bottom, 1, "bottom"),
+                (Side::Top, 1, "top"),
+            ]
+            .into_iter()
+            .filter(|&(side, k, _)| !d.periodic[k] && !self.has_wall(side))
+            .map(|(_, _, name)| name)
+            .collect();
             if !open.is_empty() {
-                return Err(err("fluid.background_pressure", pb, &format!("must be 0 unless every side is a wall or periodic (open: {}): a free surface holds p = 0", open.join(", "))));
+                return Err(err(
+                    "fluid.background_pressure",
+                    pb,
+                    &format!(
+                        "must be 0 unless every side is a wall or periodic (open: {}): a free surface holds p = 0",
+                        open.join(", ")
+                    ),
+                ));
             }
         }
         let a = d.absorbing_layer;
@@ -912,24 +952,42 @@ impl Case {
             }
             let half = 0.5 * (d.max[0] - d.min[0]).min(d.max[1] - d.min[1]);
             if a >= half {
-                return Err(err("domain.absorbing_layer", a, &format!("must be less than half the domain's smaller extent ({half} m)")));
+                return Err(err(
+                    "domain.absorbing_layer",
+                    a,
+                    &format!("must be less than half the domain's smaller extent ({half} m)"),
+                ));
             }
         }
         let dx = self.discretisation.dx;
         pos("discretisation.dx", dx, "m")?;
         pos("discretisation.h_over_dx", self.discretisation.h_over_dx, "–")?;
-        if !(self.discretisation.body_clearance.is_finite() && (0.0..=2.0).contains(&self.discretisation.body_clearance)) {
-            return Err(err("discretisation.body_clearance", self.discretisation.body_clearance, "must lie in [0, 2] (× Δx)"));
+        if !(self.discretisation.body_clearance.is_finite()
+            && (0.0..=2.0).contains(&self.discretisation.body_clearance))
+        {
+            return Err(err(
+                "discretisation.body_clearance",
+                self.discretisation.body_clearance,
+                "must lie in [0, 2] (× Δx)",
+            ));
         }
         if !(0.5..=4.0).contains(&self.discretisation.h_over_dx) {
-            return Err(err("discretisation.h_over_dx", self.discretisation.h_over_dx, "must lie in [0.5, 4]"));
+            return Err(err(
+                "discretisation.h_over_dx",
+                self.discretisation.h_over_dx,
+                "must lie in [0.5, 4]",
+            ));
         }
         nonneg("discretisation.skin", self.discretisation.skin, "fraction of h")?;
         let size = [d.max[0] - d.min[0], d.max[1] - d.min[1]];
         let support = 2.0 * self.discretisation.h_over_dx * dx;
         for k in 0..2 {
             if size[k] / dx < 2.0 {
-                return Err(err("discretisation.dx", dx, &format!("must be at most half the domain's extent ({} m)", size[k])));
+                return Err(err(
+                    "discretisation.dx",
+                    dx,
+                    &format!("must be at most half the domain's extent ({} m)", size[k]),
+                ));
             }
             if d.periodic[k] {
                 let n = size[k] / dx;
@@ -937,7 +995,10 @@ impl Case {
                     return Err(err(
                         "discretisation.dx",
                         dx,
-                        &format!("must divide the periodic extent {} m into a whole number of spacings", size[k]),
+                        &format!(
+                            "must divide the periodic extent {} m into a whole number of spacings",
+                            size[k]
+                        ),
                     ));
                 }
                 if size[k] < 2.0 * support {
@@ -952,11 +1013,20 @@ impl Case {
         for (b, blk) in self.fluid_blocks().iter().enumerate() {
             let f = format!("fluid.blocks[{b}]");
             if !(blk.iter().all(|v| v.is_finite()) && blk[2] > blk[0] && blk[3] > blk[1]) {
-                return Err(err(&f, format!("{blk:?}"), "must be [xmin, ymin, xmax, ymax] with xmax > xmin, ymax > ymin (m)"));
+                return Err(err(
+                    &f,
+                    format!("{blk:?}"),
+                    "must be [xmin, ymin, xmax, ymax] with xmax > xmin, ymax > ymin (m)",
+                ));
             }
             let tol = 1e-9 * (size[0] + size[1]);
-            if blk[0] < d.min[0] - tol || blk[1] < d.min[1] - tol || blk[2] > d.max[0] + tol || blk[3] > d.max[1] + tol {
-                return Err(err(&f, format!("{blk:?}"), &format!("must lie inside the domain {:?}–{:?} (m)", d.min, d.max)));
+            if blk[0] < d.min[0] - tol || blk[1] < d.min[1] - tol || blk[2] > d.max[0] + tol || blk[3] > d.max[1] + tol
+            {
+                return Err(err(
+                    &f,
+                    format!("{blk:?}"),
+                    &format!("must lie inside the domain {:?}–{:?} (m)", d.min, d.max),
+                ));
             }
         }
         let s = &self.scheme;
@@ -983,7 +1053,11 @@ impl Case {
         }
         nonneg("initial.perturb", self.initial.perturb, "fraction of Δx")?;
         if self.initial.perturb > 0.5 {
-            return Err(err("initial.perturb", self.initial.perturb, "must be at most 0.5 (fraction of Δx)"));
+            return Err(err(
+                "initial.perturb",
+                self.initial.perturb,
+                "must be at most 0.5 (fraction of Δx)",
+            ));
         }
         if !self.initial.u0.is_finite() {
             return Err(err("initial.u0", self.initial.u0, "must be a finite number (m/s)"));
@@ -991,7 +1065,11 @@ impl Case {
         // Step budget: the acoustic limit alone gives a lower bound on the steps.
         let h = self.discretisation.h_over_dx * dx;
         let dt_ac = self.cfl() * h / (self.c0() + self.fluid.u_ref);
-        let dt_visc = if self.fluid.nu > 0.0 { 0.125 * h * h / self.fluid.nu } else { f64::INFINITY };
+        let dt_visc = if self.fluid.nu > 0.0 {
+            0.125 * h * h / self.fluid.nu
+        } else {
+            f64::INFINITY
+        };
         let steps = self.time.t_end / dt_ac.min(dt_visc);
         if steps > self.time.max_steps as f64 {
             return Err(err(
@@ -1010,10 +1088,18 @@ impl Case {
             }
             match chk.kind {
                 CheckKind::PeakTime | CheckKind::PeakValue if chk.window.is_none() => {
-                    return Err(err(&format!("check[{c}].window"), "(missing)", "a peak check needs window = [t0, t1] (s)"));
+                    return Err(err(
+                        &format!("check[{c}].window"),
+                        "(missing)",
+                        "a peak check needs window = [t0, t1] (s)",
+                    ));
                 }
                 CheckKind::Curve if chk.curve.is_none() => {
-                    return Err(err(&format!("check[{c}].curve"), "(missing)", "a curve check needs curve = \"FILE.csv\""));
+                    return Err(err(
+                        &format!("check[{c}].curve"),
+                        "(missing)",
+                        "a curve check needs curve = \"FILE.csv\"",
+                    ));
                 }
                 _ => {}
             }
@@ -1025,10 +1111,18 @@ impl Case {
                 Side::Bottom | Side::Top => 1,
             };
             if d.periodic[k] {
-                return Err(err(&format!("walls[{w}].side"), format!("{:?}", wall.side).to_lowercase(), "a wall cannot close a periodic axis"));
+                return Err(err(
+                    &format!("walls[{w}].side"),
+                    format!("{:?}", wall.side).to_lowercase(),
+                    "a wall cannot close a periodic axis",
+                ));
             }
             if sides.contains(&wall.side) {
-                return Err(err(&format!("walls[{w}].side"), format!("{:?}", wall.side).to_lowercase(), "has two walls"));
+                return Err(err(
+                    &format!("walls[{w}].side"),
+                    format!("{:?}", wall.side).to_lowercase(),
+                    "has two walls",
+                ));
             }
             sides.push(wall.side);
         }
@@ -1038,15 +1132,27 @@ impl Case {
             let ends = [("at", Some(probe.at)), ("to", probe.to)];
             for (field, x) in ends {
                 if let Some(x) = x.filter(|&x| !inside(x)) {
-                    return Err(err(&format!("diagnostics.probes[{p}].{field}"), format!("{x:?}"), &format!("must lie in the domain {:?}–{:?} (m)", d.min, d.max)));
+                    return Err(err(
+                        &format!("diagnostics.probes[{p}].{field}"),
+                        format!("{x:?}"),
+                        &format!("must lie in the domain {:?}–{:?} (m)", d.min, d.max),
+                    ));
                 }
             }
             match (probe.to, probe.points) {
                 (None, Some(n)) => {
-                    return Err(err(&format!("diagnostics.probes[{p}].points"), n.to_string(), "needs `to`: points along a segment sensor from `at` to `to`"));
+                    return Err(err(
+                        &format!("diagnostics.probes[{p}].points"),
+                        n.to_string(),
+                        "needs `to`: points along a segment sensor from `at` to `to`",
+                    ));
                 }
                 (Some(_), Some(n)) if !(2..=1000).contains(&n) => {
-                    return Err(err(&format!("diagnostics.probes[{p}].points"), n.to_string(), "must be 2…1000"));
+                    return Err(err(
+                        &format!("diagnostics.probes[{p}].points"),
+                        n.to_string(),
+                        "must be 2…1000",
+                    ));
                 }
                 _ => {}
             }
@@ -1069,7 +1175,11 @@ impl Case {
         for (b, body) in self.bodies.iter().enumerate() {
             let f = |k: &str| format!("bodies[{b}].{k}");
             if body.name.is_empty() || !body.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
-                return Err(err(&f("name"), format!("{:?}", body.name), "must be non-empty: letters, digits or `_`"));
+                return Err(err(
+                    &f("name"),
+                    format!("{:?}", body.name),
+                    "must be non-empty: letters, digits or `_`",
+                ));
             }
             if names.contains(&body.name.as_str()) {
                 return Err(err(&f("name"), format!("{:?}", body.name), "two bodies have this name"));
@@ -1077,25 +1187,49 @@ impl Case {
             names.push(&body.name);
             let extent = (d.max[0] - d.min[0]).hypot(d.max[1] - d.min[1]);
             if !(body.length.is_finite() && body.length >= 4.0 * dx && body.length <= extent) {
-                return Err(err(&f("length"), body.length, &format!("must lie in [4 Δx, the domain's diagonal] = [{}, {extent}] m", 4.0 * dx)));
+                return Err(err(
+                    &f("length"),
+                    body.length,
+                    &format!("must lie in [4 Δx, the domain's diagonal] = [{}, {extent}] m", 4.0 * dx),
+                ));
             }
             match (body.shape, body.thickness) {
                 (Shape::Plate, Some(t)) if t.is_finite() && t >= 0.5 * dx && t <= body.length => {}
                 (Shape::Plate, t) => {
                     let v = t.map_or("(missing)".to_string(), |t| t.to_string());
-                    return Err(err(&f("thickness"), v, &format!("a plate needs a thickness in [Δx/2, length] = [{}, {}] m", 0.5 * dx, body.length)));
+                    return Err(err(
+                        &f("thickness"),
+                        v,
+                        &format!(
+                            "a plate needs a thickness in [Δx/2, length] = [{}, {}] m",
+                            0.5 * dx,
+                            body.length
+                        ),
+                    ));
                 }
                 (Shape::Naca0012, Some(t)) => {
-                    return Err(err(&f("thickness"), t, "only a `plate` takes a thickness (NACA0012 is 0.12 L thick)"));
+                    return Err(err(
+                        &f("thickness"),
+                        t,
+                        "only a `plate` takes a thickness (NACA0012 is 0.12 L thick)",
+                    ));
                 }
                 _ => {}
             }
             for k in 0..2 {
                 if !body.head[k].is_finite() {
-                    return Err(err(&f(&format!("head[{k}]")), body.head[k], "must be a finite number (m)"));
+                    return Err(err(
+                        &f(&format!("head[{k}]")),
+                        body.head[k],
+                        "must be a finite number (m)",
+                    ));
                 }
                 if !body.velocity[k].is_finite() {
-                    return Err(err(&f(&format!("velocity[{k}]")), body.velocity[k], "must be a finite number (m/s)"));
+                    return Err(err(
+                        &f(&format!("velocity[{k}]")),
+                        body.velocity[k],
+                        "must be a finite number (m/s)",
+                    ));
                 }
             }
             if !body.heading.is_finite() {
@@ -1104,12 +1238,19 @@ impl Case {
             nonneg_f(&f("ramp"), body.ramp, "s")?;
             // The earliest the cut may start (× L): a NACA0012's round nose is never cut.
             let (start, why) = match body.shape {
-                Shape::Naca0012 => (0.3, "; a NACA0012's round nose, ahead of its thickest section at 0.3, is never cut"),
+                Shape::Naca0012 => (
+                    0.3,
+                    "; a NACA0012's round nose, ahead of its thickest section at 0.3, is never cut",
+                ),
                 Shape::Plate => (0.0, ""),
             };
             if let Some(x) = body.thin_body_cut_from {
                 if !(x.is_finite() && (start..=1.0).contains(&x)) {
-                    return Err(err(&f("thin_body_cut_from"), x, &format!("must lie in [{start}, 1] (fraction of the body length from the head{why})")));
+                    return Err(err(
+                        &f("thin_body_cut_from"),
+                        x,
+                        &format!("must lie in [{start}, 1] (fraction of the body length from the head{why})"),
+                    ));
                 }
                 if !body.thin_body_cut {
                     return Err(err(&f("thin_body_cut_from"), x, "needs thin_body_cut = true"));
@@ -1129,7 +1270,11 @@ impl Case {
                 }
             }
             if body.tail_ghosts != TailGhosts::Hidden && !body.thin_body_cut {
-                return Err(err(&f("tail_ghosts"), "own_side", "needs thin_body_cut = true (without the cut there are no per-side ghosts)"));
+                return Err(err(
+                    &f("tail_ghosts"),
+                    "own_side",
+                    "needs thin_body_cut = true (without the cut there are no per-side ghosts)",
+                ));
             }
             if let Some(m) = body.mass {
                 if !(m.is_finite() && m > 0.0) {
@@ -1141,10 +1286,18 @@ impl Case {
                     return Err(err(&f("undulation.period"), u.period, "must be a positive number (s)"));
                 }
                 if !(u.wavelength.is_finite() && u.wavelength > 0.0) {
-                    return Err(err(&f("undulation.wavelength"), u.wavelength, "must be a positive number (multiple of the body length)"));
+                    return Err(err(
+                        &f("undulation.wavelength"),
+                        u.wavelength,
+                        "must be a positive number (multiple of the body length)",
+                    ));
                 }
                 if !(u.h_max.is_finite() && (0.0..=0.5).contains(&u.h_max)) {
-                    return Err(err(&f("undulation.h_max"), u.h_max, "must lie in [0, 0.5] (multiple of the body length)"));
+                    return Err(err(
+                        &f("undulation.h_max"),
+                        u.h_max,
+                        "must lie in [0, 0.5] (multiple of the body length)",
+                    ));
                 }
                 if let Some(t0) = u.t0 {
                     if !(t0.is_finite() && t0 > 0.0) {
@@ -1173,8 +1326,22 @@ impl Case {
                     ));
                 }
                 let reach = if body.shape == Shape::Plate { support } else { 0.0 };
-                if (!wall_lo && lo[k] < d.min[k] - 1e-9) || (!wall_hi && hi[k] > d.max[k] + 1e-9) || lo[k] < d.min[k] - reach - 1e-9 || hi[k] > d.max[k] + reach + 1e-9 {
-                    return Err(err(&f("head"), format!("{:?}", body.head), &format!("the body ({:?}–{:?} m) must lie inside the domain {:?}–{:?} (m)", [lo[0], lo[1]], [hi[0], hi[1]], d.min, d.max)));
+                if (!wall_lo && lo[k] < d.min[k] - 1e-9)
+                    || (!wall_hi && hi[k] > d.max[k] + 1e-9)
+                    || lo[k] < d.min[k] - reach - 1e-9
+                    || hi[k] > d.max[k] + reach + 1e-9
+                {
+                    return Err(err(
+                        &f("head"),
+                        format!("{:?}", body.head),
+                        &format!(
+                            "the body ({:?}–{:?} m) must lie inside the domain {:?}–{:?} (m)",
+                            [lo[0], lo[1]],
+                            [hi[0], hi[1]],
+                            d.min,
+                            d.max
+                        ),
+                    ));
                 }
             }
         }
@@ -1192,9 +1359,10 @@ fn nonneg_f(field: &str, v: f64, unit: &str) -> Result<(), CaseError> {
 
 /// Apply one `KEY=VALUE` override; VALUE is parsed as TOML (a bare word becomes a string).
 fn apply_set(table: &mut toml::Table, arg: &str) -> Result<(), LoadError> {
-    let (key, raw) = arg
-        .split_once('=')
-        .ok_or_else(|| LoadError::Set { arg: arg.into(), msg: "expected KEY=VALUE, e.g. time.t_end=2".into() })?;
+    let (key, raw) = arg.split_once('=').ok_or_else(|| LoadError::Set {
+        arg: arg.into(),
+        msg: "expected KEY=VALUE, e.g. time.t_end=2".into(),
+    })?;
     let key = key.trim();
     let value = match format!("v = {}", raw.trim()).parse::<toml::Table>() {
         Ok(mut t) => t.remove("v").unwrap(),
@@ -1202,25 +1370,39 @@ fn apply_set(table: &mut toml::Table, arg: &str) -> Result<(), LoadError> {
     };
     let parts: Vec<&str> = key.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
-        return Err(LoadError::Set { arg: arg.into(), msg: format!("`{key}` is not a dotted key path") });
+        return Err(LoadError::Set {
+            arg: arg.into(),
+            msg: format!("`{key}` is not a dotted key path"),
+        });
     }
     let mut t = table;
     for p in &parts[..parts.len() - 1] {
         // `name[k]` steps into the k-th table of an array of tables, e.g. `bodies[0].head`.
         if let Some((name, idx)) = p.strip_suffix(']').and_then(|q| q.split_once('[')) {
-            let k: usize = idx.parse().map_err(|_| LoadError::Set { arg: arg.into(), msg: format!("`{p}`: the index must be a whole number") })?;
-            let arr = t.get_mut(name).and_then(|v| v.as_array_mut()).ok_or_else(|| LoadError::Set {
+            let k: usize = idx.parse().map_err(|_| LoadError::Set {
                 arg: arg.into(),
-                msg: format!("`{name}` in `{key}` is not an array of tables in this case"),
+                msg: format!("`{p}`: the index must be a whole number"),
             })?;
+            let arr = t
+                .get_mut(name)
+                .and_then(|v| v.as_array_mut())
+                .ok_or_else(|| LoadError::Set {
+                    arg: arg.into(),
+                    msg: format!("`{name}` in `{key}` is not an array of tables in this case"),
+                })?;
             let n = arr.len();
-            t = arr.get_mut(k).and_then(|v| v.as_table_mut()).ok_or_else(|| LoadError::Set {
-                arg: arg.into(),
-                msg: format!("`{p}`: the case has {n} entries in `{name}` (indices 0..{n})"),
-            })?;
+            t = arr
+                .get_mut(k)
+                .and_then(|v| v.as_table_mut())
+                .ok_or_else(|| LoadError::Set {
+                    arg: arg.into(),
+                    msg: format!("`{p}`: the case has {n} entries in `{name}` (indices 0..{n})"),
+                })?;
             continue;
         }
-        let entry = t.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let entry = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
         t = entry.as_table_mut().ok_or_else(|| LoadError::Set {
             arg: arg.into(),
             msg: format!("`{p}` in `{key}` is not a table"),

@@ -75,9 +75,20 @@ pub enum CheckpointError {
     #[error("{path} is not a deltafish checkpoint: {msg}")]
     Format { path: String, msg: String },
     #[error("{path} was written by deltafish {found} (checkpoint format {format}); this is deltafish {ours}: a checkpoint is only resumed by the version that wrote it")]
-    Version { path: String, found: String, format: u32, ours: String },
+    Version {
+        path: String,
+        found: String,
+        format: u32,
+        ours: String,
+    },
     #[error("{path} is from case `{found}` (case hash {found_hash}), not from {case} (case hash {hash}): resume it without --case, or start that case afresh")]
-    Case { path: String, found: String, found_hash: String, case: String, hash: String },
+    Case {
+        path: String,
+        found: String,
+        found_hash: String,
+        case: String,
+        hash: String,
+    },
     #[error("{path}: the case stored in the checkpoint no longer loads: {msg}")]
     BadCase { path: String, msg: String },
 }
@@ -200,12 +211,26 @@ pub fn write(path: &Path, case: &Case, s: &Solver, lp: &LoopState) -> std::io::R
 /// `expect_case`: refuse the checkpoint unless its case is this one.
 pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Solver, LoopState), CheckpointError> {
     let ps = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| CheckpointError::Io { path: ps.clone(), source: e })?;
-    let fmt = |msg: &str| CheckpointError::Format { path: ps.clone(), msg: msg.into() };
-    let nl = bytes.iter().position(|&b| b == b'\n').ok_or_else(|| fmt("no header line"))?;
+    let bytes = std::fs::read(path).map_err(|e| CheckpointError::Io {
+        path: ps.clone(),
+        source: e,
+    })?;
+    let fmt = |msg: &str| CheckpointError::Format {
+        path: ps.clone(),
+        msg: msg.into(),
+    };
+    let nl = bytes
+        .iter()
+        .position(|&b| b == b'\n')
+        .ok_or_else(|| fmt("no header line"))?;
     let h: Header = serde_json::from_slice(&bytes[..nl]).map_err(|e| fmt(&format!("bad header: {e}")))?;
     if h.format != FORMAT || h.deltafish_version != crate::VERSION {
-        return Err(CheckpointError::Version { path: ps, found: h.deltafish_version, format: h.format, ours: crate::VERSION.into() });
+        return Err(CheckpointError::Version {
+            path: ps,
+            found: h.deltafish_version,
+            format: h.format,
+            ours: crate::VERSION.into(),
+        });
     }
     if hash(&h.case_toml) != h.case_hash {
         return Err(fmt("the stored case does not match its hash (the file is damaged)"));
@@ -213,10 +238,19 @@ pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Solver, Lo
     if let Some(c) = expect_case {
         let ours = hash(&c.to_toml());
         if ours != h.case_hash {
-            return Err(CheckpointError::Case { path: ps, found: h.case_name, found_hash: h.case_hash, case: format!("case `{}`", c.name), hash: ours });
+            return Err(CheckpointError::Case {
+                path: ps,
+                found: h.case_name,
+                found_hash: h.case_hash,
+                case: format!("case `{}`", c.name),
+                hash: ours,
+            });
         }
     }
-    let case = Case::from_toml(&h.case_toml, &ps, &[]).map_err(|e| CheckpointError::BadCase { path: ps.clone(), msg: e.to_string() })?;
+    let case = Case::from_toml(&h.case_toml, &ps, &[]).map_err(|e| CheckpointError::BadCase {
+        path: ps.clone(),
+        msg: e.to_string(),
+    })?;
     let mut s = crate::run::build(&case);
     if s.parts.len() != h.n || s.parts.n_fluid != h.n_fluid || s.bodies.len() != h.bodies {
         return Err(fmt("particle counts differ from what its case builds"));
@@ -278,7 +312,9 @@ pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Solver, Lo
         }
     }
     let mut rows = |n: usize, c: usize| -> Result<Vec<Vec<f64>>, CheckpointError> {
-        (0..n).map(|_| (0..c).map(|_| r.f()).collect::<Result<Vec<f64>, String>>().map_err(e)).collect()
+        (0..n)
+            .map(|_| (0..c).map(|_| r.f()).collect::<Result<Vec<f64>, String>>().map_err(e))
+            .collect()
     };
     let series = rows(h.series_rows, h.series_cols)?;
     let body_rows = rows(h.body_rows, h.body_cols)?;
@@ -286,7 +322,8 @@ pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Solver, Lo
     s.step = h.step;
     s.dt = h.dt;
     s.dt_stable = h.dt_stable;
-    s.dt_limit = DtLimit::from_name(&h.dt_limit).ok_or_else(|| fmt(&format!("unknown time-step limit `{}`", h.dt_limit)))?;
+    s.dt_limit =
+        DtLimit::from_name(&h.dt_limit).ok_or_else(|| fmt(&format!("unknown time-step limit `{}`", h.dt_limit)))?;
     s.clamped_shifts = h.clamped_shifts;
     s.t_stage = h.t_stage;
     for b in &mut s.bodies {
@@ -295,5 +332,14 @@ pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Solver, Lo
     s.build_lists_at(&x_build);
     s.nl.builds = h.builds;
     s.update_cut_mask();
-    Ok((case, s, LoopState { next_output: h.next_output, rows: series, body_rows, ke0: h.ke0 }))
+    Ok((
+        case,
+        s,
+        LoopState {
+            next_output: h.next_output,
+            rows: series,
+            body_rows,
+            ke0: h.ke0,
+        },
+    ))
 }

@@ -2,8 +2,8 @@
 
 use crate::case::Case;
 use crate::exact::TaylorGreen;
-use crate::V2;
 use crate::scheme::Solver;
+use crate::V2;
 
 /// A series column: name (also the `/plots/<name>` entity) and unit.
 #[derive(Clone, Debug, PartialEq)]
@@ -13,7 +13,10 @@ pub struct Column {
 }
 
 fn col(name: &str, unit: &'static str) -> Column {
-    Column { name: name.into(), unit }
+    Column {
+        name: name.into(),
+        unit,
+    }
 }
 
 /// What a case samples beyond the basic columns.
@@ -36,7 +39,12 @@ impl Extras {
                 .diagnostics
                 .probes
                 .iter()
-                .map(|p| (p.name.clone(), p.points().into_iter().map(|x| V2::new(x[0], x[1])).collect()))
+                .map(|p| {
+                    (
+                        p.name.clone(),
+                        p.points().into_iter().map(|x| V2::new(x[0], x[1])).collect(),
+                    )
+                })
                 .collect(),
             front_from: case.diagnostics.front.then_some(case.domain.min[0]),
             ke0,
@@ -51,7 +59,10 @@ pub fn columns_of(case: &Case) -> Vec<Column> {
         c.push(col("front_x", "m"));
     }
     for p in &case.diagnostics.probes {
-        c.push(Column { name: p.name.clone(), unit: "Pa" });
+        c.push(Column {
+            name: p.name.clone(),
+            unit: "Pa",
+        });
     }
     for b in &case.bodies {
         c.extend(body_columns(&b.name));
@@ -63,7 +74,13 @@ pub fn columns_of(case: &Case) -> Vec<Column> {
 /// and velocity, heading and its rate, the fluid's force (total, and x split into pressure and
 /// viscous parts), torque about the centroid, and the power the body spends on the fluid.
 pub fn body_columns(name: &str) -> Vec<Column> {
-    BODY_QUANTITIES.iter().map(|(q, unit)| Column { name: format!("body.{name}.{q}"), unit }).collect()
+    BODY_QUANTITIES
+        .iter()
+        .map(|(q, unit)| Column {
+            name: format!("body.{name}.{q}"),
+            unit,
+        })
+        .collect()
 }
 
 /// (quantity, unit) of each body column, in order.
@@ -144,12 +161,7 @@ pub fn columns(tg: bool) -> Vec<Column> {
         col("free_surface_particles", "-"),
     ];
     if tg {
-        c.extend([
-            col("linf", "-"),
-            col("l1", "-"),
-            col("p_l1", "-"),
-            col("ke_ratio", "-"),
-        ]);
+        c.extend([col("linf", "-"), col("l1", "-"), col("p_l1", "-"), col("ke_ratio", "-")]);
     }
     c
 }
@@ -242,19 +254,35 @@ mod tests {
             r#"diagnostics.probes=[{name="s",at=[0.0,0.1],to=[0.0,0.3]},{name="m",at=[0.0,0.2]},{name="s3",at=[0.0,0.1],to=[0.0,0.3],points=3}]"#.to_string(),
         ];
         let case = Case::load(std::path::Path::new("cases/hydrostatic.toml"), &sets).unwrap();
-        assert_eq!(case.diagnostics.probes[2].points(), vec![[0.0, 0.1 + 0.2 / 6.0], [0.0, 0.2], [0.0, 0.3 - 0.2 / 6.0]]);
+        assert_eq!(
+            case.diagnostics.probes[2].points(),
+            vec![[0.0, 0.1 + 0.2 / 6.0], [0.0, 0.2], [0.0, 0.3 - 0.2 / 6.0]]
+        );
         let s = crate::run::build(&case);
         let x = Extras::of(&case, 0.0);
         let cols = columns_of(&case);
         let row = sample_all(&s, &x);
         let get = |n: &str| row[cols.iter().position(|c| c.name == n).unwrap()];
         let exact = 1000.0 * 9.81 * 0.3;
-        let pts: Vec<f64> = case.diagnostics.probes[0].points().iter().map(|p| probe_pressure(&s, V2::new(p[0], p[1]))).collect();
-        eprintln!("sensor {:.1} Pa, point {:.1} Pa, 3-point {:.1} Pa, exact {exact:.1} Pa", get("s"), get("m"), get("s3"));
+        let pts: Vec<f64> = case.diagnostics.probes[0]
+            .points()
+            .iter()
+            .map(|p| probe_pressure(&s, V2::new(p[0], p[1])))
+            .collect();
+        eprintln!(
+            "sensor {:.1} Pa, point {:.1} Pa, 3-point {:.1} Pa, exact {exact:.1} Pa",
+            get("s"),
+            get("m"),
+            get("s3")
+        );
         assert_eq!(pts.len(), crate::case::SENSOR_POINTS);
         assert!((get("s") - pts.iter().sum::<f64>() / pts.len() as f64).abs() < 1e-9);
         for n in ["s", "m", "s3"] {
-            assert!((get(n) / exact - 1.0).abs() < 0.005, "{n}: {} Pa against {exact} Pa", get(n));
+            assert!(
+                (get(n) / exact - 1.0).abs() < 0.005,
+                "{n}: {} Pa against {exact} Pa",
+                get(n)
+            );
         }
         // The ends of the segment read the pressure there, not the mean.
         assert!((probe_pressure(&s, V2::new(0.0, 0.1)) / (1000.0 * 9.81 * 0.4) - 1.0).abs() < 0.005);

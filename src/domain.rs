@@ -30,7 +30,10 @@ impl Domain {
     /// The minimum-image map of this domain, for pair loops (hoists the divisions).
     #[inline(always)]
     pub fn images(&self) -> MinImage {
-        let mut m = MinImage { l: [0.0; 2], inv_l: [0.0; 2] };
+        let mut m = MinImage {
+            l: [0.0; 2],
+            inv_l: [0.0; 2],
+        };
         for k in 0..2 {
             if self.periodic[k] {
                 m.l[k] = self.max[k] - self.min[k];

@@ -35,7 +35,11 @@ impl TaylorGreen {
 
     pub fn pressure(&self, x: V2, t: f64) -> f64 {
         let s = (x - self.origin) / self.length;
-        -0.25 * self.rho0 * self.u0 * self.u0 * (2.0 * self.b() * t).exp()
+        -0.25
+            * self.rho0
+            * self.u0
+            * self.u0
+            * (2.0 * self.b() * t).exp()
             * ((4.0 * PI * s.x).cos() + (4.0 * PI * s.y).cos())
     }
 

@@ -112,7 +112,14 @@ pub fn capture(s: &Solver, row: Vec<f64>, log: Vec<String>) -> Frame {
             particles: b.range().map(|i| p32(s.parts.x[i])).collect(),
         })
         .collect();
-    Frame { step: s.step, t: s.t, row, fluid: f, bodies, log }
+    Frame {
+        step: s.step,
+        t: s.t,
+        row,
+        fluid: f,
+        bodies,
+        log,
+    }
 }
 
 /// A consumer of frames. `finish` is called once, whatever the ending, and must leave what it

@@ -45,8 +45,20 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
     let nf = s.parts.n_fluid;
     let (a, b) = tableau(s.params.integrator);
     // The stage copies reuse the solver's work arrays (handed back at the end of the step).
-    let crate::scheme::StageCopies { mut x0, mut u0, mut r0, mut acc_x, mut acc_u, mut acc_r } = std::mem::take(&mut s.work.stage);
-    for (v, from) in [(&mut x0, &s.parts.x[..nf]), (&mut u0, &s.parts.u[..nf]), (&mut acc_x, &s.parts.x[..nf]), (&mut acc_u, &s.parts.u[..nf])] {
+    let crate::scheme::StageCopies {
+        mut x0,
+        mut u0,
+        mut r0,
+        mut acc_x,
+        mut acc_u,
+        mut acc_r,
+    } = std::mem::take(&mut s.work.stage);
+    for (v, from) in [
+        (&mut x0, &s.parts.x[..nf]),
+        (&mut u0, &s.parts.u[..nf]),
+        (&mut acc_x, &s.parts.x[..nf]),
+        (&mut acc_u, &s.parts.u[..nf]),
+    ] {
         v.clear();
         v.extend_from_slice(from);
     }
@@ -105,21 +117,27 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
             for (k, b) in s.bodies.iter_mut().enumerate() {
                 let (_, v, acc) = b.dofs();
                 let (p0, v0) = b0[k];
-                b.set_dofs(std::array::from_fn(|d| p0[d] + c * v[d]), std::array::from_fn(|d| v0[d] + c * acc[d]));
+                b.set_dofs(
+                    std::array::from_fn(|d| p0[d] + c * v[d]),
+                    std::array::from_fn(|d| v0[d] + c * acc[d]),
+                );
                 b.prescribe(t0 + c);
             }
             s.place_bodies(t0 + c);
             let dom = s.domain;
             let parts = &mut s.parts;
-            parts.x[..nf].par_iter_mut().zip(x0.par_iter().zip(parts.u[..nf].par_iter())).for_each(
-                |(x, (x0, u))| *x = dom.wrap(x0 + u * c),
-            );
-            parts.u[..nf].par_iter_mut().zip(u0.par_iter().zip(s.du.par_iter())).for_each(
-                |(u, (u0, du))| *u = u0 + du * c,
-            );
-            parts.rho[..nf].par_iter_mut().zip(r0.par_iter().zip(s.drho.par_iter())).for_each(
-                |(r, (r0, dr))| *r = r0 + dr * c,
-            );
+            parts.x[..nf]
+                .par_iter_mut()
+                .zip(x0.par_iter().zip(parts.u[..nf].par_iter()))
+                .for_each(|(x, (x0, u))| *x = dom.wrap(x0 + u * c));
+            parts.u[..nf]
+                .par_iter_mut()
+                .zip(u0.par_iter().zip(s.du.par_iter()))
+                .for_each(|(u, (u0, du))| *u = u0 + du * c);
+            parts.rho[..nf]
+                .par_iter_mut()
+                .zip(r0.par_iter().zip(s.drho.par_iter()))
+                .for_each(|(r, (r0, dr))| *r = r0 + dr * c);
             s.rhs();
             s.body_forces();
             s.body_accelerations();
@@ -135,9 +153,18 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
                 mean_f[k].add_scaled(b[st], &body.force);
             }
             let parts = &s.parts;
-            acc_x.par_iter_mut().zip(parts.u[..nf].par_iter()).for_each(|(x, u)| *x += u * w);
-            acc_u.par_iter_mut().zip(s.du.par_iter()).for_each(|(u, du)| *u += du * w);
-            acc_r.par_iter_mut().zip(s.drho.par_iter()).for_each(|(r, dr)| *r += dr * w);
+            acc_x
+                .par_iter_mut()
+                .zip(parts.u[..nf].par_iter())
+                .for_each(|(x, u)| *x += u * w);
+            acc_u
+                .par_iter_mut()
+                .zip(s.du.par_iter())
+                .for_each(|(u, du)| *u += du * w);
+            acc_r
+                .par_iter_mut()
+                .zip(s.drho.par_iter())
+                .for_each(|(r, dr)| *r += dr * w);
         }
     }
     let dom = s.domain;
@@ -146,7 +173,14 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
     }
     s.parts.u[..nf].copy_from_slice(&acc_u);
     s.parts.rho[..nf].copy_from_slice(&acc_r);
-    s.work.stage = crate::scheme::StageCopies { x0, u0, r0, acc_x, acc_u, acc_r };
+    s.work.stage = crate::scheme::StageCopies {
+        x0,
+        u0,
+        r0,
+        acc_x,
+        acc_u,
+        acc_r,
+    };
     s.t += dt;
     s.step += 1;
     for (k, b) in s.bodies.iter_mut().enumerate() {
@@ -173,7 +207,12 @@ fn closed_side(s: &Solver, k: usize, side: usize) -> bool {
 /// Which closed sides of the domain ([[left, right], [bottom, top]]) point x lies beyond.
 pub fn faces_past(s: &Solver, x: V2) -> [[bool; 2]; 2] {
     let d = &s.domain;
-    std::array::from_fn(|k| [closed_side(s, k, 0) && x[k] < d.min[k], closed_side(s, k, 1) && x[k] > d.max[k]])
+    std::array::from_fn(|k| {
+        [
+            closed_side(s, k, 0) && x[k] < d.min[k],
+            closed_side(s, k, 1) && x[k] > d.max[k],
+        ]
+    })
 }
 
 /// The closed sides each body's ghosts lie beyond, [[left, right], [bottom, top]] (at the start:
@@ -217,9 +256,17 @@ pub fn check_finite(s: &Solver) -> Result<(), BlowUp> {
         let what = if x.iter().chain(u.iter()).all(|v| v.is_finite()) && r.is_finite() {
             format!("left the domain at ({:.4e}, {:.4e}) m", x.x, x.y)
         } else {
-            format!("has a non-finite state: x = ({:e}, {:e}), u = ({:e}, {:e}), ρ = {:e}", x.x, x.y, u.x, u.y, r)
+            format!(
+                "has a non-finite state: x = ({:e}, {:e}), u = ({:e}, {:e}), ρ = {:e}",
+                x.x, x.y, u.x, u.y, r
+            )
         };
-        return Err(BlowUp { step: s.step, t: s.t, id: s.parts.id[i], what });
+        return Err(BlowUp {
+            step: s.step,
+            t: s.t,
+            id: s.parts.id[i],
+            what,
+        });
     }
     // A body whose ghost passes the face of a closed side has run into that wall: the two ghost
     // sets overlap and the fluid between them is gone (measured: the fish at c0 = 40 m/s swam
@@ -228,14 +275,29 @@ pub fn check_finite(s: &Solver) -> Result<(), BlowUp> {
     let sides = [["left", "right"], ["bottom", "top"]];
     for (b, body) in s.bodies.iter().enumerate() {
         let start = s.body_faces_at_start.get(b).copied().unwrap_or_default();
-        let new_face = |x: V2| faces_past(s, x).into_iter().flatten().zip(start.iter().flatten()).position(|(now, before)| now && !before);
-        if let Some((g, f)) = body.range().into_par_iter().find_map_first(|g| new_face(s.parts.x[g]).map(|f| (g, f))) {
+        let new_face = |x: V2| {
+            faces_past(s, x)
+                .into_iter()
+                .flatten()
+                .zip(start.iter().flatten())
+                .position(|(now, before)| now && !before)
+        };
+        if let Some((g, f)) = body
+            .range()
+            .into_par_iter()
+            .find_map_first(|g| new_face(s.parts.x[g]).map(|f| (g, f)))
+        {
             let x = s.parts.x[g];
             let what = format!(
                 "(a ghost of body `{}`) at ({:.4e}, {:.4e}) m is past the {} wall: the body ran into it (a larger tank, `domain.max`, or an earlier `time.t_end`)",
                 body.name, x.x, x.y, sides[f / 2][f % 2]
             );
-            return Err(BlowUp { step: s.step, t: s.t, id: s.parts.id[g], what });
+            return Err(BlowUp {
+                step: s.step,
+                t: s.t,
+                id: s.parts.id[g],
+                what,
+            });
         }
     }
     Ok(())

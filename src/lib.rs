@@ -32,5 +32,5 @@ pub type M2 = nalgebra::Matrix2<f64>;
 /// The crate version, written into run records.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 pub mod frame;
-pub mod viewer;
 pub mod recording;
+pub mod viewer;

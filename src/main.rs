@@ -8,7 +8,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "deltafish", version, about = "A self-propelled fish computed with δ+-SPH, watched live in Rerun")]
+#[command(
+    name = "deltafish",
+    version,
+    about = "A self-propelled fish computed with δ+-SPH, watched live in Rerun"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -192,7 +196,11 @@ fn run_case_from(
     resume: Option<(deltafish::scheme::Solver, deltafish::checkpoint::LoopState)>,
 ) -> Result<run::Summary, ExitCode> {
     ctrlc::set_handler(|| run::INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst)).ok();
-    let opts = Options { out_dir: Some(dir.clone()), progress: true, max_steps: None };
+    let opts = Options {
+        out_dir: Some(dir.clone()),
+        progress: true,
+        max_steps: None,
+    };
     if let Err(e) = std::fs::create_dir_all(&dir).and_then(|_| {
         let probe = dir.join(".deltafish-write-test");
         std::fs::write(&probe, b"").and_then(|_| std::fs::remove_file(&probe))
@@ -208,7 +216,11 @@ fn run_case_from(
     })?;
     match &summary.ending {
         Ending::Completed => {}
-        Ending::Interrupted => eprintln!("interrupted at t = {:e} s; results so far are in {}", summary.last("t").unwrap_or(0.0), dir.display()),
+        Ending::Interrupted => eprintln!(
+            "interrupted at t = {:e} s; results so far are in {}",
+            summary.last("t").unwrap_or(0.0),
+            dir.display()
+        ),
         Ending::BlowUp(m) => eprintln!("error: {m}; results up to the last frame are in {}", dir.display()),
     }
     eprintln!(
@@ -227,7 +239,10 @@ fn run_case_from(
 fn print_tank_modes(t: &serde_json::Value) {
     let Some(low) = t["lowest_hz"].as_array() else { return };
     let mode = |m: &serde_json::Value| format!("({},{})", m[0], m[1]);
-    let list: Vec<String> = low.iter().map(|m| format!("{} {:.2} Hz", mode(&m["mode"]), m["hz"].as_f64().unwrap_or(0.0))).collect();
+    let list: Vec<String> = low
+        .iter()
+        .map(|m| format!("{} {:.2} Hz", mode(&m["mode"]), m["hz"].as_f64().unwrap_or(0.0)))
+        .collect();
     println!("  {:<20} {}", "tank_modes", list.join(", "));
     for b in t["bodies"].as_array().into_iter().flatten() {
         let h: Vec<String> = b["tail_beat_harmonics"]
@@ -245,7 +260,12 @@ fn print_tank_modes(t: &serde_json::Value) {
                 )
             })
             .collect();
-        println!("  {:<20} {}: {}", "tank_mode_nearest", b["body"].as_str().unwrap_or(""), h.join("; "));
+        println!(
+            "  {:<20} {}: {}",
+            "tank_mode_nearest",
+            b["body"].as_str().unwrap_or(""),
+            h.join("; ")
+        );
     }
 }
 
@@ -269,10 +289,27 @@ fn main() -> ExitCode {
         }
         Cmd::Inspect { file } => match deltafish::recording::read(&file) {
             Ok(d) => {
-                println!("{}: {} data chunks, {} blueprint chunks, timelines {:?}", file.display(), d.chunks.len(), d.blueprint_chunks, d.timelines());
+                println!(
+                    "{}: {} data chunks, {} blueprint chunks, timelines {:?}",
+                    file.display(),
+                    d.chunks.len(),
+                    d.blueprint_chunks,
+                    d.timelines()
+                );
                 for (e, (arch, steps, st)) in d.summary() {
-                    let arch: Vec<_> = arch.into_iter().map(|a| a.trim_start_matches("rerun.archetypes.").to_string()).collect();
-                    println!("  {e:<28} {:<40} {}", arch.join(", "), match (st, steps) { (true, 0) => "static".to_string(), (true, n) => format!("static + {n} frames"), (false, n) => format!("{n} frames") });
+                    let arch: Vec<_> = arch
+                        .into_iter()
+                        .map(|a| a.trim_start_matches("rerun.archetypes.").to_string())
+                        .collect();
+                    println!(
+                        "  {e:<28} {:<40} {}",
+                        arch.join(", "),
+                        match (st, steps) {
+                            (true, 0) => "static".to_string(),
+                            (true, n) => format!("static + {n} frames"),
+                            (false, n) => format!("{n} frames"),
+                        }
+                    );
                 }
                 ExitCode::SUCCESS
             }
@@ -281,7 +318,14 @@ fn main() -> ExitCode {
                 ExitCode::from(1)
             }
         },
-        Cmd::Bench { sizes, threads, steps, case, sets, logging } => {
+        Cmd::Bench {
+            sizes,
+            threads,
+            steps,
+            case,
+            sets,
+            logging,
+        } => {
             let base = match load(&CaseArgs { case, sets }) {
                 Ok(c) => c,
                 Err(e) => return e,
@@ -292,13 +336,19 @@ fn main() -> ExitCode {
                 println!("{}", serde_json::to_string_pretty(&r).unwrap());
                 return ExitCode::SUCCESS;
             }
-            println!("{:>10} {:>8} {:>6} {:>10} {:>22}", "particles", "threads", "steps", "seconds", "µs per particle-step");
+            println!(
+                "{:>10} {:>8} {:>6} {:>10} {:>22}",
+                "particles", "threads", "steps", "seconds", "µs per particle-step"
+            );
             for &n in &sizes {
                 let case = deltafish::bench::taylor_green_case(n, &base);
                 for &t in &threads {
                     let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
                     let r = pool.install(|| deltafish::bench::measure(&case, 2, steps));
-                    println!("{:>10} {:>8} {:>6} {:>10.3} {:>22.3}", r.particles, r.threads, r.steps, r.seconds, r.us_per_particle_step);
+                    println!(
+                        "{:>10} {:>8} {:>6} {:>10.3} {:>22.3}",
+                        r.particles, r.threads, r.steps, r.seconds, r.us_per_particle_step
+                    );
                 }
             }
             ExitCode::SUCCESS
@@ -308,7 +358,12 @@ fn main() -> ExitCode {
                 Ok(c) => c,
                 Err(e) => return e,
             };
-            let viewing = Viewing { headless: view.headless, spawn: view.spawn, connect: view.connect, save: view.save };
+            let viewing = Viewing {
+                headless: view.headless,
+                spawn: view.spawn,
+                connect: view.connect,
+                save: view.save,
+            };
             match run_case(&case, out_dir(&case, out), &viewing) {
                 Ok(s) if matches!(s.ending, Ending::BlowUp(_)) => ExitCode::from(1),
                 Ok(s) if s.ending == Ending::Interrupted => ExitCode::from(130),
@@ -316,9 +371,18 @@ fn main() -> ExitCode {
                 Err(e) => e,
             }
         }
-        Cmd::Resume { checkpoint, case, sets, out, view } => {
+        Cmd::Resume {
+            checkpoint,
+            case,
+            sets,
+            out,
+            view,
+        } => {
             let expect = match &case {
-                Some(path) => match load(&CaseArgs { case: path.clone(), sets }) {
+                Some(path) => match load(&CaseArgs {
+                    case: path.clone(),
+                    sets,
+                }) {
                     Ok(c) => Some(c),
                     Err(e) => return e,
                 },
@@ -333,10 +397,25 @@ fn main() -> ExitCode {
             };
             // Default: the run directory holding checkpoints/.
             let dir = out.unwrap_or_else(|| {
-                checkpoint.parent().and_then(|p| p.parent()).map(PathBuf::from).unwrap_or_else(|| out_dir(&case, None))
+                checkpoint
+                    .parent()
+                    .and_then(|p| p.parent())
+                    .map(PathBuf::from)
+                    .unwrap_or_else(|| out_dir(&case, None))
             });
-            eprintln!("resuming case {} at t = {:e} s, step {} into {}", case.name, solver.t, solver.step, dir.display());
-            let viewing = Viewing { headless: view.headless, spawn: view.spawn, connect: view.connect, save: view.save };
+            eprintln!(
+                "resuming case {} at t = {:e} s, step {} into {}",
+                case.name,
+                solver.t,
+                solver.step,
+                dir.display()
+            );
+            let viewing = Viewing {
+                headless: view.headless,
+                spawn: view.spawn,
+                connect: view.connect,
+                save: view.save,
+            };
             match run_case_from(&case, dir, &viewing, Some((solver, lp))) {
                 Ok(s) if matches!(s.ending, Ending::BlowUp(_)) => ExitCode::from(1),
                 Ok(s) if s.ending == Ending::Interrupted => ExitCode::from(130),
@@ -354,19 +433,33 @@ fn main() -> ExitCode {
                 eprintln!("error: case {} declares no [[check]] entries", case.name);
                 return ExitCode::from(2);
             }
-            let viewing = Viewing { headless: true, ..Default::default() };
+            let viewing = Viewing {
+                headless: true,
+                ..Default::default()
+            };
             let summary = match run_case(&case, out_dir(&case, out), &viewing) {
                 Ok(s) => s,
                 Err(e) => return e,
             };
             let mut ok = summary.ending == Ending::Completed;
             let case_dir = case_path.parent().map(|p| p.to_path_buf()).unwrap_or_default();
-            println!("{:<14} {:<42} {:>12} {:>10} {:>16}  result", "quantity", "compared", "value", "reference", "tolerance");
+            println!(
+                "{:<14} {:<42} {:>12} {:>10} {:>16}  result",
+                "quantity", "compared", "value", "reference", "tolerance"
+            );
             for o in deltafish::check::evaluate(&case, &case_dir, &summary) {
                 ok &= o.pass;
                 let reference = o.reference.map(|r| format!("{r:.5}")).unwrap_or_else(|| "-".into());
                 let value = o.value.map(|v| format!("{v:.5}")).unwrap_or_else(|| "missing".into());
-                println!("{:<14} {:<42} {:>12} {:>10} {:>16}  {}", o.quantity, o.what, value, reference, o.tolerance, if o.pass { "pass" } else { "FAIL" });
+                println!(
+                    "{:<14} {:<42} {:>12} {:>10} {:>16}  {}",
+                    o.quantity,
+                    o.what,
+                    value,
+                    reference,
+                    o.tolerance,
+                    if o.pass { "pass" } else { "FAIL" }
+                );
             }
             if ok {
                 ExitCode::SUCCESS

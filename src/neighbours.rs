@@ -76,7 +76,16 @@ impl Grid {
                 inv_cell[k] = 1.0 / radius;
             }
         }
-        Grid { origin, inv_cell, n, periodic: domain.periodic, start: vec![], items: vec![], xs: vec![], reach }
+        Grid {
+            origin,
+            inv_cell,
+            n,
+            periodic: domain.periodic,
+            start: vec![],
+            items: vec![],
+            xs: vec![],
+            reach,
+        }
     }
 
     /// Counting sort of `x` into the cells.
@@ -120,7 +129,10 @@ impl Grid {
         for &cy in &ay[..ny] {
             let row = cy * self.n[0];
             if consecutive {
-                let (s, e) = (self.start[row + ax[0]] as usize, self.start[row + ax[nx - 1] + 1] as usize);
+                let (s, e) = (
+                    self.start[row + ax[0]] as usize,
+                    self.start[row + ax[nx - 1] + 1] as usize,
+                );
                 f(&self.items[s..e], &self.xs[s..e]);
             } else {
                 for &cx in &ax[..nx] {
@@ -221,7 +233,11 @@ impl<'a> Nbrs<'a> {
     /// The list in runs of at most `len` entries.
     #[inline(always)]
     pub fn runs(self, len: usize) -> impl Iterator<Item = Nbrs<'a>> {
-        self.list.chunks(len).map(move |list| Nbrs { list, wrap: self.wrap, n: self.n })
+        self.list.chunks(len).map(move |list| Nbrs {
+            list,
+            wrap: self.wrap,
+            n: self.n,
+        })
     }
 }
 
@@ -294,7 +310,8 @@ impl NeighbourList {
                         n += (d.norm_squared() < r2 && j as usize != i) as usize;
                     }
                 });
-                ch.nbrs.extend(buf[..n].iter().copied().filter(|&j| accept(i, j as usize)));
+                ch.nbrs
+                    .extend(buf[..n].iter().copied().filter(|&j| accept(i, j as usize)));
                 ch.offsets.push(ch.nbrs.len() as u32);
             }
         });
@@ -302,10 +319,9 @@ impl NeighbourList {
         // and its neighbours each move less than skin/2 while the lists are kept).
         let margin = radius + skin;
         self.wraps.clear();
-        self.wraps.par_extend(
-            x.par_iter()
-                .map(|p| (0..2).any(|k| domain.periodic[k] && (p[k] - domain.min[k] < margin || domain.max[k] - p[k] < margin))),
-        );
+        self.wraps.par_extend(x.par_iter().map(|p| {
+            (0..2).any(|k| domain.periodic[k] && (p[k] - domain.min[k] < margin || domain.max[k] - p[k] < margin))
+        }));
         self.x_build.clear();
         self.x_build.extend_from_slice(x);
         self.radius = radius;
@@ -372,7 +388,16 @@ impl NeighbourList {
             for (k, slot) in o.iter_mut().enumerate() {
                 let i = c * CHUNK + k;
                 let list = &ch.nbrs[ch.offsets[k] as usize..ch.offsets[k + 1] as usize];
-                *slot = crate::terms::block::run(pass, &mut w, i, Nbrs { list, wrap: self.wraps[i], n: self.x_build.len() });
+                *slot = crate::terms::block::run(
+                    pass,
+                    &mut w,
+                    i,
+                    Nbrs {
+                        list,
+                        wrap: self.wraps[i],
+                        n: self.x_build.len(),
+                    },
+                );
             }
         });
     }

@@ -30,7 +30,10 @@ pub fn read(path: &Path) -> Result<Decoded, String> {
             }
         }
     }
-    Ok(Decoded { chunks, blueprint_chunks })
+    Ok(Decoded {
+        chunks,
+        blueprint_chunks,
+    })
 }
 
 impl Decoded {
@@ -41,7 +44,10 @@ impl Decoded {
 
     /// Every timeline name.
     pub fn timelines(&self) -> BTreeSet<String> {
-        self.chunks.iter().flat_map(|c| c.timelines().keys().map(|t| t.to_string())).collect()
+        self.chunks
+            .iter()
+            .flat_map(|c| c.timelines().keys().map(|t| t.to_string()))
+            .collect()
     }
 
     /// Archetypes logged at a path (e.g. "rerun.archetypes.Points2D").
@@ -49,13 +55,20 @@ impl Decoded {
         self.chunks
             .iter()
             .filter(|c| c.entity_path().to_string() == entity)
-            .flat_map(|c| c.components().component_descriptors().filter_map(|d| d.archetype.map(|a| a.to_string())).collect::<Vec<_>>())
+            .flat_map(|c| {
+                c.components()
+                    .component_descriptors()
+                    .filter_map(|d| d.archetype.map(|a| a.to_string()))
+                    .collect::<Vec<_>>()
+            })
             .collect()
     }
 
     /// Whether a path has static data.
     pub fn is_static(&self, entity: &str) -> bool {
-        self.chunks.iter().any(|c| c.entity_path().to_string() == entity && c.is_static())
+        self.chunks
+            .iter()
+            .any(|c| c.entity_path().to_string() == entity && c.is_static())
     }
 
     /// The `step` values at which an entity was logged.
@@ -73,7 +86,9 @@ impl Decoded {
     pub fn positions(&self, entity: &str, step: i64) -> Option<Vec<[f32; 2]>> {
         let ident = rerun::Points2D::descriptor_positions().component;
         for c in self.chunks.iter().filter(|c| c.entity_path().to_string() == entity) {
-            let Some(col) = c.timelines().get(&"step".into()) else { continue };
+            let Some(col) = c.timelines().get(&"step".into()) else {
+                continue;
+            };
             let times = col.times_raw();
             for (row, item) in c.iter_component::<rerun::components::Position2D>(ident).enumerate() {
                 if times.get(row) == Some(&step) && !item.is_empty() {

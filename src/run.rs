@@ -2,17 +2,17 @@
 //! leave a readable run directory whatever happens (blow-up, Ctrl-C).
 
 use crate::case::Case;
+use crate::checkpoint::LoopState;
 use crate::diagnostics::{self, Column};
+use crate::frame::{self, RunInfo, Sink};
 use crate::integrator::{self, BlowUp};
 use crate::scheme::Solver;
 use crate::series::SeriesWriter;
-use crate::frame::{self, RunInfo, Sink};
-use crate::checkpoint::LoopState;
 use crate::setup;
-use std::sync::Arc;
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Set by the Ctrl-C handler; the run loop stops cleanly at the next step.
@@ -74,7 +74,14 @@ pub fn derived(case: &Case) -> serde_json::Value {
     let bodies: Vec<serde_json::Value> = bodies
         .iter()
         .map(|b| {
-            let free: Vec<&str> = [b.free[0].then_some("x"), b.free[1].then_some("y"), b.free[2].then_some("yaw")].into_iter().flatten().collect();
+            let free: Vec<&str> = [
+                b.free[0].then_some("x"),
+                b.free[1].then_some("y"),
+                b.free[2].then_some("yaw"),
+            ]
+            .into_iter()
+            .flatten()
+            .collect();
             json!({
                 "name": b.name,
                 "area_m2": b.area,
@@ -146,7 +153,12 @@ pub fn derived(case: &Case) -> serde_json::Value {
 /// fluid (no gravity, so no free surface): a rigid-walled acoustic box.
 pub fn closed_tank(case: &Case, p: &crate::scheme::Params) -> Option<[f64; 2]> {
     let all = p.closed.iter().flatten().all(|&c| c);
-    (all && p.gravity == crate::V2::zeros()).then(|| [case.domain.max[0] - case.domain.min[0], case.domain.max[1] - case.domain.min[1]])
+    (all && p.gravity == crate::V2::zeros()).then(|| {
+        [
+            case.domain.max[0] - case.domain.min[0],
+            case.domain.max[1] - case.domain.min[1],
+        ]
+    })
 }
 
 /// The acoustic modes (m, n, frequency in Hz), m ≤ max[0], n ≤ max[1], lowest first, of a
@@ -170,7 +182,9 @@ pub fn tank_modes(size: [f64; 2], c0: f64, max: [u32; 2]) -> Vec<(u32, u32, f64)
 
 /// (name, tail-beat frequency in Hz) of each undulating body.
 fn bodies_forcing(case: &Case) -> impl Iterator<Item = (String, f64)> + '_ {
-    case.bodies.iter().filter_map(|b| b.undulation.as_ref().map(|u| (b.name.clone(), 1.0 / u.period)))
+    case.bodies
+        .iter()
+        .filter_map(|b| b.undulation.as_ref().map(|u| (b.name.clone(), 1.0 / u.period)))
 }
 
 fn git_revision() -> Option<String> {
@@ -178,7 +192,9 @@ fn git_revision() -> Option<String> {
         .args(["-C", env!("CARGO_MANIFEST_DIR"), "rev-parse", "HEAD"])
         .output()
         .ok()?;
-    out.status.success().then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
 }
 
 fn write_run_json(dir: &Path, case: &Case, summary: Option<&Summary>) -> std::io::Result<()> {
@@ -218,7 +234,10 @@ pub fn run(case: &Case, opts: &Options) -> std::io::Result<Summary> {
 /// U_ref/L_ref for ω, U_ref/(5Δx) with bodies) so colours mean something from the start.
 fn run_info(case: &Case, s: &Solver, first: &crate::frame::Frame) -> RunInfo {
     let f = &first.fluid;
-    let (mut p0, mut p1) = f.pressure.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &p| (a.min(p), b.max(p)));
+    let (mut p0, mut p1) = f
+        .pressure
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &p| (a.min(p), b.max(p)));
     let floor = (case.fluid.rho0 * case.fluid.u_ref * case.fluid.u_ref) as f32;
     if !(p1 - p0 > 1e-3 * floor) {
         p0 = -floor;
@@ -226,8 +245,16 @@ fn run_info(case: &Case, s: &Solver, first: &crate::frame::Frame) -> RunInfo {
     }
     // A swimmer starts from rest and sheds vorticity of order U/δ, δ a few Δx: floor the range
     // there, not at U_ref/L_ref, or the wake is one saturated colour.
-    let w_floor = if case.bodies.is_empty() { case.fluid.u_ref / case.l_ref() } else { case.fluid.u_ref / (5.0 * case.discretisation.dx) };
-    let wmax = f.vorticity.iter().fold(0.0f32, |m, w| m.max(w.abs())).max(w_floor as f32);
+    let w_floor = if case.bodies.is_empty() {
+        case.fluid.u_ref / case.l_ref()
+    } else {
+        case.fluid.u_ref / (5.0 * case.discretisation.dx)
+    };
+    let wmax = f
+        .vorticity
+        .iter()
+        .fold(0.0f32, |m, w| m.max(w.abs()))
+        .max(w_floor as f32);
     let nf = s.parts.n_fluid;
     let walls = (nf..s.parts.len())
         .filter(|&i| s.parts.kind[i] == crate::particles::Kind::Wall)
@@ -279,7 +306,14 @@ pub fn run_from(
         None => {
             let s = build(case);
             let ke0 = diagnostics::kinetic_energy(&s);
-            (s, LoopState { next_output: 0, ke0, ..Default::default() })
+            (
+                s,
+                LoopState {
+                    next_output: 0,
+                    ke0,
+                    ..Default::default()
+                },
+            )
         }
     };
     let columns = diagnostics::columns_of(case);
@@ -298,7 +332,20 @@ pub fn run_from(
     };
     // bodies.csv: every step, t, step, dt and each body's columns (forces: the step's mean).
     let body_columns = {
-        let mut c = vec![Column { name: "t".into(), unit: "s" }, Column { name: "step".into(), unit: "-" }, Column { name: "dt".into(), unit: "s" }];
+        let mut c = vec![
+            Column {
+                name: "t".into(),
+                unit: "s",
+            },
+            Column {
+                name: "step".into(),
+                unit: "-",
+            },
+            Column {
+                name: "dt".into(),
+                unit: "s",
+            },
+        ];
         for b in &case.bodies {
             c.extend(diagnostics::body_columns(&b.name));
         }
@@ -330,56 +377,62 @@ pub fn run_from(
     let mut vtk = match &opts.out_dir {
         Some(dir) if case.output.vtk => {
             let prior: Vec<f64> = lp.rows.iter().map(|r| r[0]).collect();
-            Some(crate::vtk::VtkWriter::create(dir, &prior, &crate::vtk::VtkWriter::names(case))?)
+            Some(crate::vtk::VtkWriter::create(
+                dir,
+                &prior,
+                &crate::vtk::VtkWriter::names(case),
+            )?)
         }
         _ => None,
     };
     // Sample at an output time: series row (unless `record` is false: a resumed run's first
     // frame, whose row the checkpoint already holds), ParaView files, frames to the sinks.
-    let mut sample_view = |s: &Solver, rows: &mut Vec<Vec<f64>>, sinks: &mut [Box<dyn Sink>], record: bool| -> std::io::Result<()> {
-        let row = diagnostics::sample_all(s, &extras);
-        if let Some(v) = vtk.as_mut() {
-            if record {
-                v.frame(s)?;
-            }
-        }
-        if let Some(w) = writer.as_mut() {
-            if record {
-                w.row(&row)?;
-            }
-        }
-        if !sinks.is_empty() {
-            let mut log = Vec::new();
-            if s.clamped_shifts > clamped_reported {
-                log.push(format!(
-                    "shifting: {} shift(s) clamped to scheme.max_shift = {} Δx since the last frame",
-                    s.clamped_shifts - clamped_reported,
-                    case.scheme.max_shift
-                ));
-                clamped_reported = s.clamped_shifts;
-            }
-            let f = Arc::new(frame::capture(s, row.clone(), log));
-            if !started {
-                let info = run_info(case, s, &f);
-                for k in sinks.iter_mut() {
-                    k.start(&info);
+    let mut sample_view =
+        |s: &Solver, rows: &mut Vec<Vec<f64>>, sinks: &mut [Box<dyn Sink>], record: bool| -> std::io::Result<()> {
+            let row = diagnostics::sample_all(s, &extras);
+            if let Some(v) = vtk.as_mut() {
+                if record {
+                    v.frame(s)?;
                 }
-                started = true;
             }
-            for k in sinks.iter_mut() {
-                k.frame(&f);
+            if let Some(w) = writer.as_mut() {
+                if record {
+                    w.row(&row)?;
+                }
             }
-        }
-        if record {
-            rows.push(row);
-        }
-        Ok(())
-    };
+            if !sinks.is_empty() {
+                let mut log = Vec::new();
+                if s.clamped_shifts > clamped_reported {
+                    log.push(format!(
+                        "shifting: {} shift(s) clamped to scheme.max_shift = {} Δx since the last frame",
+                        s.clamped_shifts - clamped_reported,
+                        case.scheme.max_shift
+                    ));
+                    clamped_reported = s.clamped_shifts;
+                }
+                let f = Arc::new(frame::capture(s, row.clone(), log));
+                if !started {
+                    let info = run_info(case, s, &f);
+                    for k in sinks.iter_mut() {
+                        k.start(&info);
+                    }
+                    started = true;
+                }
+                for k in sinks.iter_mut() {
+                    k.frame(&f);
+                }
+            }
+            if record {
+                rows.push(row);
+            }
+            Ok(())
+        };
     // The frame shows λ, classes and normals at the current positions (`Solver::output_view`),
     // and leaves the run's own untouched.
-    let mut sample = |s: &mut Solver, rows: &mut Vec<Vec<f64>>, sinks: &mut [Box<dyn Sink>], record: bool| -> std::io::Result<()> {
-        s.output_view(|s| sample_view(s, rows, sinks, record))
-    };
+    let mut sample =
+        |s: &mut Solver, rows: &mut Vec<Vec<f64>>, sinks: &mut [Box<dyn Sink>], record: bool| -> std::io::Result<()> {
+            s.output_view(|s| sample_view(s, rows, sinks, record))
+        };
     let mut next_checkpoint = match checkpoints {
         Some((_, e)) => ((solver.t / e + 1e-9).floor() + 1.0) * e,
         None => f64::INFINITY,
@@ -483,22 +536,33 @@ impl Progress {
         let tty = std::io::stderr().is_terminal();
         let bar = (enabled && tty).then(|| {
             let b = indicatif::ProgressBar::new(1000);
-            b.set_style(
-                indicatif::ProgressStyle::with_template("{bar:40} t = {msg} ETA {eta}")
-                    .unwrap(),
-            );
+            b.set_style(indicatif::ProgressStyle::with_template("{bar:40} t = {msg} ETA {eta}").unwrap());
             b
         });
-        Progress { bar, plain: enabled && !tty, t_end, next_plain: std::cell::Cell::new(0.1) }
+        Progress {
+            bar,
+            plain: enabled && !tty,
+            t_end,
+            next_plain: std::cell::Cell::new(0.1),
+        }
     }
 
     pub fn update(&self, t: f64, step: u64, wall: f64) {
         let frac = (t / self.t_end).clamp(0.0, 1.0);
         if let Some(b) = &self.bar {
             b.set_position((frac * 1000.0) as u64);
-            b.set_message(format!("{t:.4} s / {:.4} s, step {step}, {:.1} steps/s", self.t_end, step as f64 / wall.max(1e-9)));
+            b.set_message(format!(
+                "{t:.4} s / {:.4} s, step {step}, {:.1} steps/s",
+                self.t_end,
+                step as f64 / wall.max(1e-9)
+            ));
         } else if self.plain && frac >= self.next_plain.get() {
-            eprintln!("t = {t:.4} s / {:.4} s ({:.0} %), step {step}, {:.1} steps/s, {wall:.1} s", self.t_end, frac * 100.0, step as f64 / wall.max(1e-9));
+            eprintln!(
+                "t = {t:.4} s / {:.4} s ({:.0} %), step {step}, {:.1} steps/s, {wall:.1} s",
+                self.t_end,
+                frac * 100.0,
+                step as f64 / wall.max(1e-9)
+            );
             self.next_plain.set(self.next_plain.get() + 0.1);
         }
     }

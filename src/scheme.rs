@@ -5,19 +5,19 @@
 //! δ-diffusion (eqs. 4–7) and momentum (eqs. 9–12) in one fused pair loop.
 //! After each step: λ and normals at the new positions, then shifting (eqs. 14–18).
 
+use crate::body::{Body, BodyForce, Cut};
 use crate::case::Integrator;
 use crate::domain::Domain;
 use crate::kernel::WendlandC2;
 use crate::neighbours::NeighbourList;
 use crate::particles::{Kind, Particles, SurfaceClass};
+use crate::terms::block::{self, Block, Ghosts, F4, LANES};
 use crate::terms::continuity::{self, Diffusion};
 use crate::terms::eos::LinearEos;
 use crate::terms::momentum::{self, K_VISCOUS};
 use crate::terms::renormalisation as renorm;
 use crate::terms::shifting::{self, Shifting, Sun2017, SurfaceDetector};
-use crate::terms::block::{self, Block, Ghosts, F4, LANES};
 use crate::terms::{vorticity, wall, PairCtx};
-use crate::body::{Body, BodyForce, Cut};
 use crate::{M2, V2};
 use rayon::prelude::*;
 
@@ -89,11 +89,27 @@ pub fn absorbing_rate(x: V2, domain: &Domain, closed: [[bool; 2]; 2], d: f64, c0
 /// the sum form for the pressure by default: `case::PressureForm`).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn momentum_pair_terms(parts: &Particles, nf: usize, k_mu: f64, p_i: f64, u_i: V2, sum_form: bool, j: usize, d: V2, r: f64) -> (f64, f64) {
+fn momentum_pair_terms(
+    parts: &Particles,
+    nf: usize,
+    k_mu: f64,
+    p_i: f64,
+    u_i: V2,
+    sum_form: bool,
+    j: usize,
+    d: V2,
+    r: f64,
+) -> (f64, f64) {
     if j < nf {
-        (momentum::pressure_term_in(sum_form, p_i, parts.p[j]), k_mu * momentum::pi_ij(parts.u[j] - u_i, d, r * r))
+        (
+            momentum::pressure_term_in(sum_form, p_i, parts.p[j]),
+            k_mu * momentum::pi_ij(parts.u[j] - u_i, d, r * r),
+        )
     } else {
-        (momentum::wall_pressure_term(sum_form, p_i, parts.p[j]), ghost_viscous_term(parts, k_mu, u_i, j, d, r))
+        (
+            momentum::wall_pressure_term(sum_form, p_i, parts.p[j]),
+            ghost_viscous_term(parts, k_mu, u_i, j, d, r),
+        )
     }
 }
 
@@ -221,14 +237,24 @@ impl<const V: usize> block::PairPass for RhsPass<'_, V> {
         let mut acc = [F4::default(); 4];
         let (mut gdiv, mut gacc) = (0.0, V2::zeros());
         for run in block::runs(nb) {
-            block::fill(&self.ctx, i, run, nf, Ghosts::Apart, [vol, &parts.p, &parts.rho], vecs, blk, |j, d, r, f| {
-                // Ghosts: divergence, and momentum with `wall_pressure_term` and u*_g; no
-                // δ-diffusion (ghosts carry the extrapolated, hydrostatically consistent density).
-                let gw = d * f;
-                gdiv += continuity::divergence_pair(parts.u[j] - ui, gw, vol[j]);
-                let (f_ij, visc) = momentum_pair_terms(parts, nf, k_mu, pi, ui, sum_form, j, d, r);
-                gacc += momentum::pair(f_ij, visc, gw, vol[j]);
-            });
+            block::fill(
+                &self.ctx,
+                i,
+                run,
+                nf,
+                Ghosts::Apart,
+                [vol, &parts.p, &parts.rho],
+                vecs,
+                blk,
+                |j, d, r, f| {
+                    // Ghosts: divergence, and momentum with `wall_pressure_term` and u*_g; no
+                    // δ-diffusion (ghosts carry the extrapolated, hydrostatically consistent density).
+                    let gw = d * f;
+                    gdiv += continuity::divergence_pair(parts.u[j] - ui, gw, vol[j]);
+                    let (f_ij, visc) = momentum_pair_terms(parts, nf, k_mu, pi, ui, sum_form, j, d, r);
+                    gacc += momentum::pair(f_ij, visc, gw, vol[j]);
+                },
+            );
             rhs_fluid_block(blk, kernel, ui, rhoi, gi, s_p, k_mu, &mut acc);
         }
         let div = acc[0].sum() + gdiv;
@@ -268,7 +294,17 @@ impl<const V: usize> block::PairPass for ShiftPass<'_, V> {
         let inv_wdx = 1.0 / sun.w_dx;
         let mut a = [F4::default(); 9];
         for run in block::runs(nb) {
-            block::fill(ctx, i, run, p.n_fluid, Ghosts::InBlock, [self.vol, &p.m, &p.rho], vecs, blk, |_, _, _, _| {});
+            block::fill(
+                ctx,
+                i,
+                run,
+                p.n_fluid,
+                Ghosts::InBlock,
+                [self.vol, &p.m, &p.rho],
+                vecs,
+                blk,
+                |_, _, _, _| {},
+            );
             let b = &**blk;
             let mut c = 0;
             while c < b.n {
@@ -283,7 +319,11 @@ impl<const V: usize> block::PairPass for ShiftPass<'_, V> {
                 // (W/W(Δx))ⁿ; n = 4 (the default) by two squarings, the bits of powi(4) without its
                 // library call.
                 let ratio = kernel.w4(r) * inv_wdx;
-                let pw = if sun.n == 4 { (ratio * ratio) * (ratio * ratio) } else { F4(ratio.0.map(|x| x.powi(sun.n))) };
+                let pw = if sun.n == 4 {
+                    (ratio * ratio) * (ratio * ratio)
+                } else {
+                    F4(ratio.0.map(|x| x.powi(sun.n)))
+                };
                 let k = f * (pw * sun.r + 1.0) * m / (rho + rhoi);
                 a[3] += dx * k;
                 a[4] += dy * k;
@@ -329,7 +369,17 @@ impl block::PairPass for MomentPass<'_> {
         let rho_i = self.rho[i];
         let mut a = [F4::default(); 5];
         for run in block::runs(nb) {
-            block::fill(&self.ctx, i, run, self.nf, Ghosts::InBlock, [self.vol, self.rho], [], blk, |_, _, _, _| {});
+            block::fill(
+                &self.ctx,
+                i,
+                run,
+                self.nf,
+                Ghosts::InBlock,
+                [self.vol, self.rho],
+                [],
+                blk,
+                |_, _, _, _| {},
+            );
             let b = &**blk;
             let mut c = 0;
             while c < b.n {
@@ -378,11 +428,22 @@ impl block::PairPass for NormalPass<'_> {
         let lam_i = parts.lambda[i];
         let mut g = [F4::default(); 2];
         for run in block::runs(nb) {
-            block::fill(ctx, i, run, nf, Ghosts::Skip, [vol, &parts.lambda[..]], [], blk, |_, _, _, _| {});
+            block::fill(
+                ctx,
+                i,
+                run,
+                nf,
+                Ghosts::Skip,
+                [vol, &parts.lambda[..]],
+                [],
+                blk,
+                |_, _, _, _| {},
+            );
             let b = &**blk;
             let mut c = 0;
             while c < b.n {
-                let w = kernel.grad_factor4(F4::at(&b.r2, c).sqrt()) * (F4::at(&b.s[1], c) - lam_i) * F4::at(&b.s[0], c);
+                let w =
+                    kernel.grad_factor4(F4::at(&b.r2, c).sqrt()) * (F4::at(&b.s[1], c) - lam_i) * F4::at(&b.s[0], c);
                 g[0] += F4::at(&b.dx, c) * w;
                 g[1] += F4::at(&b.dy, c) * w;
                 c += LANES;
@@ -536,8 +597,7 @@ impl Solver {
         let radius = self.params.kernel.support() + self.params.skin;
         if sort && nf > 1 {
             let grid = crate::neighbours::Grid::layout(&self.parts.x[..nf], &self.domain, radius);
-            let mut keyed: Vec<(u64, usize)> =
-                (0..nf).map(|i| (grid.morton_index(self.parts.x[i]), i)).collect();
+            let mut keyed: Vec<(u64, usize)> = (0..nf).map(|i| (grid.morton_index(self.parts.x[i]), i)).collect();
             keyed.sort_unstable();
             let perm: Vec<usize> = keyed.into_iter().map(|(_, i)| i).collect();
             if perm.iter().enumerate().any(|(k, &i)| k != i) {
@@ -545,7 +605,13 @@ impl Solver {
                 self.update_cut_mask();
             }
         }
-        Self::lists_at(&mut self.nl, &self.parts.x, self.parts.n_fluid, &self.domain, &self.params);
+        Self::lists_at(
+            &mut self.nl,
+            &self.parts.x,
+            self.parts.n_fluid,
+            &self.domain,
+            &self.params,
+        );
     }
 
     /// Build the neighbour lists at positions `x` (the current ones, or a checkpoint's build
@@ -577,8 +643,17 @@ impl Solver {
     }
 
     fn ctx(&self) -> PairCtx<'_> {
-        let cut = (!self.bodies.is_empty()).then_some(Cut { mask: &self.cut_mask, bodies: &self.bodies, t: self.t_stage });
-        PairCtx { x: &self.parts.x, domain: &self.domain, kernel: &self.params.kernel, cut }
+        let cut = (!self.bodies.is_empty()).then_some(Cut {
+            mask: &self.cut_mask,
+            bodies: &self.bodies,
+            t: self.t_stage,
+        });
+        PairCtx {
+            x: &self.parts.x,
+            domain: &self.domain,
+            kernel: &self.params.kernel,
+            cut,
+        }
     }
 
     /// Move every body's ghosts to time t with the bodies' current frame state (X, V, A):
@@ -652,8 +727,16 @@ impl Solver {
             let implicit = body.implicit;
             let sum_form_force = body.sum_form_force;
             // p̂(x) = a + ρ0 g·(x − r_c) (`PressureReference::Ambient`), else 0.
-            let pg = if body.ambient_reference { self.params.gravity * self.params.eos.rho0 } else { V2::zeros() };
-            let pa = if body.ambient_reference { ambient_pressure(parts, vol, body, self.params.kernel.support(), pg) } else { 0.0 };
+            let pg = if body.ambient_reference {
+                self.params.gravity * self.params.eos.rho0
+            } else {
+                V2::zeros()
+            };
+            let pa = if body.ambient_reference {
+                ambient_pressure(parts, vol, body, self.params.kernel.support(), pg)
+            } else {
+                0.0
+            };
             let phat = |x: V2| pa + pg.dot(&(x - rc));
             let per: Vec<(BodyForce, [[f64; 3]; 3])> = (0..nf)
                 .into_par_iter()
@@ -744,7 +827,9 @@ impl Solver {
         let eos = self.params.eos;
         {
             let (p, rho) = (&mut self.parts.p[..nf], &self.parts.rho[..nf]);
-            p.par_iter_mut().zip(rho.par_iter()).for_each(|(p, r)| *p = eos.pressure(*r));
+            p.par_iter_mut()
+                .zip(rho.par_iter())
+                .for_each(|(p, r)| *p = eos.pressure(*r));
         }
         let n = self.parts.len();
         if n > nf {
@@ -761,7 +846,18 @@ impl Solver {
                     } else {
                         g - parts.a_ghost[i]
                     };
-                    wall::adami2012(&ctx, &parts.p, &parts.rho, &parts.u, i, nl.of(i), f, parts.u[i], parts.no_slip[i], eos.p_b)
+                    wall::adami2012(
+                        &ctx,
+                        &parts.p,
+                        &parts.rho,
+                        &parts.u,
+                        i,
+                        nl.of(i),
+                        f,
+                        parts.u[i],
+                        parts.no_slip[i],
+                        eos.p_b,
+                    )
                 })
                 .collect();
             self.ghost_s.resize(n - nf, V2::zeros());
@@ -774,7 +870,9 @@ impl Solver {
             }
         }
         let (vol, m, rho) = (&mut self.vol, &self.parts.m, &self.parts.rho);
-        vol.par_iter_mut().zip(m.par_iter().zip(rho.par_iter())).for_each(|(v, (m, r))| *v = m / r);
+        vol.par_iter_mut()
+            .zip(m.par_iter().zip(rho.par_iter()))
+            .for_each(|(v, (m, r))| *v = m / r);
     }
 
     /// B, L and λ of the fluid particles (eqs. 2–3); ghosts keep L = I, λ = 1.
@@ -787,7 +885,15 @@ impl Solver {
         let nf = self.parts.n_fluid;
         let mut out = std::mem::take(&mut self.work.moments);
         out.resize(nf, (M2::identity(), 1.0, V2::zeros()));
-        self.nl.par_fill_pass(&mut out, &MomentPass { ctx: self.ctx(), vol: &self.vol, rho: &self.parts.rho, nf });
+        self.nl.par_fill_pass(
+            &mut out,
+            &MomentPass {
+                ctx: self.ctx(),
+                vol: &self.vol,
+                rho: &self.parts.rho,
+                nf,
+            },
+        );
         for (i, &(l, lam, g)) in out.iter().enumerate() {
             self.parts.l[i] = l;
             self.parts.lambda[i] = lam;
@@ -819,7 +925,9 @@ impl Solver {
         let layer = self.params.absorbing_layer;
         // The fluid's mean density Σm/Σ(m/ρ), summed in particle order (thread-count independent).
         let rho_mean = if layer > 0.0 {
-            let (m, v) = (0..nf).fold((0.0, 0.0), |(m, v), i| (m + self.parts.m[i], v + self.parts.m[i] / self.parts.rho[i]));
+            let (m, v) = (0..nf).fold((0.0, 0.0), |(m, v), i| {
+                (m + self.parts.m[i], v + self.parts.m[i] / self.parts.rho[i])
+            });
             m / v
         } else {
             0.0
@@ -828,7 +936,13 @@ impl Solver {
             let (mut dr, mut du) = (dr, du);
             if layer > 0.0 {
                 // The absorbing layer: −σ(ρ − ρ̄), −σu (the case field's doc).
-                let s = absorbing_rate(self.parts.x[i], &self.domain, self.params.closed, layer, self.params.eos.c0);
+                let s = absorbing_rate(
+                    self.parts.x[i],
+                    &self.domain,
+                    self.params.closed,
+                    layer,
+                    self.params.eos.c0,
+                );
                 if s > 0.0 {
                     dr -= s * (self.parts.rho[i] - rho_mean);
                     du -= self.parts.u[i] * s;
@@ -882,9 +996,29 @@ impl Solver {
                 let scale = -c * (2.0 * h) * (2.0 * h);
                 let (ctx, vol, sun) = (self.ctx(), &self.vol[..], self.params.sun);
                 if self.params.shift_correction {
-                    self.nl.par_fill_pass(&mut out, &ShiftPass::<1> { ctx, vol, parts, vecs: [&parts.u[..]], sun, scale });
+                    self.nl.par_fill_pass(
+                        &mut out,
+                        &ShiftPass::<1> {
+                            ctx,
+                            vol,
+                            parts,
+                            vecs: [&parts.u[..]],
+                            sun,
+                            scale,
+                        },
+                    );
                 } else {
-                    self.nl.par_fill_pass(&mut out, &ShiftPass::<0> { ctx, vol, parts, vecs: [], sun, scale });
+                    self.nl.par_fill_pass(
+                        &mut out,
+                        &ShiftPass::<0> {
+                            ctx,
+                            vol,
+                            parts,
+                            vecs: [],
+                            sun,
+                            scale,
+                        },
+                    );
                 }
                 for (i, &(l, lam, dr, gu)) in out.iter().enumerate() {
                     self.parts.l[i] = l;
@@ -897,7 +1031,13 @@ impl Solver {
         }
         let mut out = std::mem::take(&mut self.work.normal);
         out.resize(nf, (V2::zeros(), SurfaceClass::Interior));
-        let pass = NormalPass { ctx: self.ctx(), parts: &self.parts, vol: &self.vol, h, detector: self.params.detector };
+        let pass = NormalPass {
+            ctx: self.ctx(),
+            parts: &self.parts,
+            vol: &self.vol,
+            h,
+            detector: self.params.detector,
+        };
         self.nl.par_fill_pass(&mut out, &pass);
         for (i, &(n, class)) in out.iter().enumerate() {
             self.parts.normal[i] = n;
@@ -915,7 +1055,12 @@ impl Solver {
     /// the ones the next right-hand side starts from.
     pub fn output_view<R>(&mut self, f: impl FnOnce(&Solver) -> R) -> R {
         self.ensure_sorted_neighbours();
-        let saved = (self.parts.l.clone(), self.parts.lambda.clone(), self.parts.class.clone(), self.parts.normal.clone());
+        let saved = (
+            self.parts.l.clone(),
+            self.parts.lambda.clone(),
+            self.parts.class.clone(),
+            self.parts.normal.clone(),
+        );
         self.surface(None);
         let r = f(self);
         (self.parts.l, self.parts.lambda, self.parts.class, self.parts.normal) = saved;
@@ -961,7 +1106,8 @@ impl Solver {
         let ctx = self.ctx();
         let (vol, u, l) = (&self.vol, &self.parts.u, &self.parts.l);
         let mut w = vec![0.0; nf];
-        self.nl.par_fill(&mut w, |i, nb| vorticity::vorticity(&ctx, vol, u, &l[i], i, nb));
+        self.nl
+            .par_fill(&mut w, |i, nb| vorticity::vorticity(&ctx, vol, u, &l[i], i, nb));
         w
     }
 
@@ -1058,21 +1204,42 @@ mod tests {
             let nb = s.nl.of(i);
             lam[i] = renorm::correction(&renorm::moment_matrix(&ctx, vol, i, nb)).1;
             let mut r = V2::zeros();
-            ctx.pairs(i, nb, |j, d, rr, f| r += s.params.sun.pair(s.params.kernel.w(rr), d * f, parts.m[j], parts.rho[i], parts.rho[j]));
+            ctx.pairs(i, nb, |j, d, rr, f| {
+                r += s
+                    .params
+                    .sun
+                    .pair(s.params.kernel.w(rr), d * f, parts.m[j], parts.rho[i], parts.rho[j])
+            });
             let r = r * (-c * (2.0 * h) * (2.0 * h));
-            let n = shifting::normal(renorm::gradient_over(&ctx, vol, &parts.lambda, &parts.l[i], i, nb, nf), h);
+            let n = shifting::normal(
+                renorm::gradient_over(&ctx, vol, &parts.lambda, &parts.l[i], i, nb, nf),
+                h,
+            );
             (sh[2 * i], sh[2 * i + 1], nrm[2 * i], nrm[2 * i + 1]) = (r.x, r.y, n.x, n.y);
         }
         let sh_b: Vec<f64> = s.shift.iter().flat_map(|v| [v.x, v.y]).collect();
         let nrm_b: Vec<f64> = parts.normal[..nf].iter().flat_map(|v| [v.x, v.y]).collect();
-        let (e_lam, e_sh, e_n) = (rel_diff(&lam, &parts.lambda[..nf]), rel_diff(&sh, &sh_b), rel_diff(&nrm, &nrm_b));
+        let (e_lam, e_sh, e_n) = (
+            rel_diff(&lam, &parts.lambda[..nf]),
+            rel_diff(&sh, &sh_b),
+            rel_diff(&nrm, &nrm_b),
+        );
         // Positions unchanged: the output pass must give the same λ.
         // The output pass (B, L, λ without the shift).
         s.surface(None);
         let lam_out = rel_diff(&lam, &s.parts.lambda[..nf]);
         eprintln!("{path}: relative differences dρ/dt {e_rho:.1e}, du/dt {e_u:.1e}, ∇ρ {e_g:.1e} (λ {e_lam0:.1e}), λ {e_lam:.1e} / {lam_out:.1e}, δr {e_sh:.1e}, n {e_n:.1e}");
         // Round-off of reordered sums of about 50 terms (measured at most 2.1e-14).
-        for (what, e) in [("drho", e_rho), ("du", e_u), ("grad_rho", e_g), ("lambda (rhs)", e_lam0), ("lambda", e_lam), ("lambda (output)", lam_out), ("shift", e_sh), ("normal", e_n)] {
+        for (what, e) in [
+            ("drho", e_rho),
+            ("du", e_u),
+            ("grad_rho", e_g),
+            ("lambda (rhs)", e_lam0),
+            ("lambda", e_lam),
+            ("lambda (output)", lam_out),
+            ("shift", e_sh),
+            ("normal", e_n),
+        ] {
             assert!(e < 1e-12, "{path}: {what} differs by {e:e}");
         }
     }
@@ -1084,12 +1251,20 @@ mod tests {
         use std::sync::atomic::Ordering;
         let run = |portable: bool| {
             block::PORTABLE_ONLY.store(portable, Ordering::Relaxed);
-            let mut s = solver("cases/dam_break.toml", &["discretisation.dx=0.04", "scheme.diffusion=\"antuono\""]);
+            let mut s = solver(
+                "cases/dam_break.toml",
+                &["discretisation.dx=0.04", "scheme.diffusion=\"antuono\""],
+            );
             for _ in 0..3 {
                 crate::integrator::step(&mut s, f64::INFINITY).unwrap();
             }
             block::PORTABLE_ONLY.store(false, Ordering::Relaxed);
-            (s.parts.x.clone(), s.parts.u.clone(), s.parts.rho.clone(), s.parts.lambda.clone())
+            (
+                s.parts.x.clone(),
+                s.parts.u.clone(),
+                s.parts.rho.clone(),
+                s.parts.lambda.clone(),
+            )
         };
         assert!(run(true) == run(false));
     }
@@ -1101,18 +1276,31 @@ mod tests {
 
     #[test]
     fn blocked_loops_equal_pairwise_dam_break_with_walls_and_antuono() {
-        check("cases/dam_break.toml", &["discretisation.dx=0.04", "scheme.diffusion=\"antuono\""]);
+        check(
+            "cases/dam_break.toml",
+            &["discretisation.dx=0.04", "scheme.diffusion=\"antuono\""],
+        );
     }
 
     #[test]
     fn blocked_loops_equal_pairwise_fish_with_cut() {
         // The absorbing layer is no pair term (the reference has none of it): off here.
-        check("cases/fish.toml", &["discretisation.dx=0.0296", "domain.absorbing_layer=0.0"]);
+        check(
+            "cases/fish.toml",
+            &["discretisation.dx=0.0296", "domain.absorbing_layer=0.0"],
+        );
     }
 
     #[test]
     fn blocked_loops_equal_pairwise_fish_with_own_side_tail() {
-        check("cases/fish.toml", &["discretisation.dx=0.0296", "domain.absorbing_layer=0.0", "bodies[0].tail_ghosts=\"own_side\""]);
+        check(
+            "cases/fish.toml",
+            &[
+                "discretisation.dx=0.0296",
+                "domain.absorbing_layer=0.0",
+                "bodies[0].tail_ghosts=\"own_side\"",
+            ],
+        );
     }
 
     #[test]
@@ -1136,7 +1324,10 @@ mod tests {
         let (on, off) = (run("interior"), run("off"));
         eprintln!("max |du/dt| at −1 kPa: switch on {on:e}, off {off:e} m/s²");
         assert!(on < 1e-9, "difference form in uniform tension: |du/dt| = {on:e} m/s²");
-        assert!(off > 1e3 * on.max(1e-12), "sum form in uniform tension should feel the disorder: {off:e} m/s²");
+        assert!(
+            off > 1e3 * on.max(1e-12),
+            "sum form in uniform tension should feel the disorder: {off:e} m/s²"
+        );
     }
 
     #[test]
@@ -1150,9 +1341,17 @@ mod tests {
         assert!(s.parts.rho[..nf].iter().all(|&r| r == eos.rho0) && s.parts.p[..nf].iter().all(|&p| p == 5000.0));
         s.rhs();
         let n = s.parts.rho.len();
-        let (dp, drho) = (nf..n).fold((0.0f64, 0.0f64), |m, g| (m.0.max((s.parts.p[g] - 5000.0).abs()), m.1.max((s.parts.rho[g] - eos.rho0).abs())));
+        let (dp, drho) = (nf..n).fold((0.0f64, 0.0f64), |m, g| {
+            (
+                m.0.max((s.parts.p[g] - 5000.0).abs()),
+                m.1.max((s.parts.rho[g] - eos.rho0).abs()),
+            )
+        });
         eprintln!("ghosts: max |p − p_b| {dp:e} Pa, max |ρ − ρ0| {drho:e} kg/m³");
-        assert!(dp < 1e-6 && drho < 1e-9, "ghosts: |p − p_b| {dp:e} Pa, |ρ − ρ0| {drho:e} kg/m³");
+        assert!(
+            dp < 1e-6 && drho < 1e-9,
+            "ghosts: |p − p_b| {dp:e} Pa, |ρ − ρ0| {drho:e} kg/m³"
+        );
     }
 
     #[test]
@@ -1180,8 +1379,13 @@ mod tests {
             crate::integrator::max_speed(&s.parts.u[..s.parts.n_fluid])
         };
         let (eq10, diff, still) = (run("eq10", 5000.0), run("difference", 5000.0), run("eq10", 0.0));
-        eprintln!("max |u| after 10 steps: eq10 {eq10:.4} m/s, difference {diff:.4} m/s at 5 kPa; eq10 at 0 Pa {still:e} m/s");
-        assert!(eq10 > 0.3, "the sum form's error at 5 kPa was measured to stir the water to 0.621 m/s: {eq10}");
+        eprintln!(
+            "max |u| after 10 steps: eq10 {eq10:.4} m/s, difference {diff:.4} m/s at 5 kPa; eq10 at 0 Pa {still:e} m/s"
+        );
+        assert!(
+            eq10 > 0.3,
+            "the sum form's error at 5 kPa was measured to stir the water to 0.621 m/s: {eq10}"
+        );
         assert!(diff < 0.1, "the difference form next to the body: {diff} m/s");
         assert!(still < 1e-6, "still water at p = 0 should stay still: {still:e} m/s");
     }
@@ -1243,8 +1447,15 @@ mod tests {
         let [(amb, _), (raw, per_pa)] = force_of(&[], |_| 1000.0);
         eprintln!("uniform 1 kPa: ambient {amb:?}, none {raw:?}, fx_per_pa {per_pa:e} m");
         assert!(amb.norm() < 1e-9, "ambient reference: {amb:?} N/m");
-        assert!((raw.x - 1000.0 * per_pa).abs() < 1e-9 * raw.norm().max(1.0), "raw force {raw:?} against p·fx_per_pa {}", 1000.0 * per_pa);
-        assert!(raw.norm() > 1.0, "the raw sum should feel the uniform pressure: {raw:?}");
+        assert!(
+            (raw.x - 1000.0 * per_pa).abs() < 1e-9 * raw.norm().max(1.0),
+            "raw force {raw:?} against p·fx_per_pa {}",
+            1000.0 * per_pa
+        );
+        assert!(
+            raw.norm() > 1.0,
+            "the raw sum should feel the uniform pressure: {raw:?}"
+        );
         // Hydrostatic with c0 = 100 m/s (density within 0.15 % of ρ0, so the field is linear):
         // the buoyancy ρ0 g A upward. Measured: ambient (1·10⁻⁶, 0.9996), none (−0.69, 1.31) of
         // ρ0 g A — the raw sum pushes the fish back by 76 N/m at 0.74 m depth.
@@ -1253,6 +1464,10 @@ mod tests {
         let [(amb, _), (raw, _)] = force_of(&sets, |x| 1000.0 * g * (1.48 - x.y));
         let b = 1000.0 * g * 0.08221 * 0.37 * 0.37;
         eprintln!("hydrostatic: ambient {:?}, none {:?} of ρ0 g A", amb / b, raw / b);
-        assert!((amb.y / b - 1.0).abs() < 0.005 && (amb.x / b).abs() < 0.005, "ambient reference: {:?} of ρ0 g A", amb / b);
+        assert!(
+            (amb.y / b - 1.0).abs() < 0.005 && (amb.x / b).abs() < 0.005,
+            "ambient reference: {:?} of ρ0 g A",
+            amb / b
+        );
     }
 }

@@ -27,13 +27,21 @@ pub fn params(case: &Case) -> Params {
     let s = &case.scheme;
     Params {
         kernel,
-        eos: LinearEos { c0: case.c0(), rho0: case.fluid.rho0, p_b: case.fluid.background_pressure },
+        eos: LinearEos {
+            c0: case.c0(),
+            rho0: case.fluid.rho0,
+            p_b: case.fluid.background_pressure,
+        },
         nu: case.fluid.nu,
         gravity: V2::new(case.fluid.gravity[0], case.fluid.gravity[1]),
         diffusion: s.diffusion,
         delta: s.delta,
         shifting: s.shifting,
-        sun: Sun2017 { r: s.shift_r, n: s.shift_n, w_dx: kernel.w(dx) },
+        sun: Sun2017 {
+            r: s.shift_r,
+            n: s.shift_n,
+            w_dx: kernel.w(dx),
+        },
         max_shift: s.max_shift * dx,
         shift_correction: s.shift_correction,
         detector: s.surface_detector,
@@ -44,7 +52,10 @@ pub fn params(case: &Case) -> Params {
         skin: case.discretisation.skin * h,
         cfl: case.cfl(),
         integrator: case.time.integrator,
-        closed: [[case.has_wall(Side::Left), case.has_wall(Side::Right)], [case.has_wall(Side::Bottom), case.has_wall(Side::Top)]],
+        closed: [
+            [case.has_wall(Side::Left), case.has_wall(Side::Right)],
+            [case.has_wall(Side::Bottom), case.has_wall(Side::Top)],
+        ],
         absorbing_layer: case.domain.absorbing_layer,
     }
 }
@@ -71,12 +82,28 @@ pub fn particles(case: &Case) -> Particles {
 pub fn particles_and_bodies(case: &Case) -> (Particles, Vec<Body>) {
     let fluid = fluid_particles(case);
     let dx = case.discretisation.dx;
-    let mut bodies: Vec<Body> = case.bodies.iter().map(|b| Body::from_cfg(b, case.fluid.rho0, dx, 2.0 * case.discretisation.h_over_dx * dx)).collect();
+    let mut bodies: Vec<Body> = case
+        .bodies
+        .iter()
+        .map(|b| Body::from_cfg(b, case.fluid.rho0, dx, 2.0 * case.discretisation.h_over_dx * dx))
+        .collect();
     let mut parts = Particles::default();
-    let ghosts: Vec<Vec<(V2, V2, V2)>> = bodies.iter().map(|b| (0..b.mat.len()).map(|k| b.ghost(k, 0.0)).collect()).collect();
+    let ghosts: Vec<Vec<(V2, V2, V2)>> = bodies
+        .iter()
+        .map(|b| (0..b.mat.len()).map(|k| b.ghost(k, 0.0)).collect())
+        .collect();
     let clearance = case.discretisation.body_clearance * dx;
     // The outlines, only for a clearance (with none, "outside the outline" is the whole test).
-    let outlines: Vec<Vec<V2>> = bodies.iter().map(|b| if clearance > 0.0 { b.outline(0.0, 400) } else { Vec::new() }).collect();
+    let outlines: Vec<Vec<V2>> = bodies
+        .iter()
+        .map(|b| {
+            if clearance > 0.0 {
+                b.outline(0.0, 400)
+            } else {
+                Vec::new()
+            }
+        })
+        .collect();
     for i in 0..fluid.len() {
         let x = fluid.x[i];
         let clear = bodies.iter().zip(&outlines).all(|(b, outline)| {
@@ -166,7 +193,11 @@ pub fn add_walls(case: &Case, parts: &mut Particles) {
                 let j0 = if case.has_wall(Side::Bottom) { -nl } else { 0 };
                 let j1 = if case.has_wall(Side::Top) { ny + nl } else { ny };
                 for k in 0..nl {
-                    let x = if w.side == Side::Left { d.min[0] - (k as f64 + 0.5) * dx } else { d.max[0] + (k as f64 + 0.5) * dx };
+                    let x = if w.side == Side::Left {
+                        d.min[0] - (k as f64 + 0.5) * dx
+                    } else {
+                        d.max[0] + (k as f64 + 0.5) * dx
+                    };
                     for j in j0..j1 {
                         let y = if j < 0 {
                             d.min[1] + (j as f64 + 0.5) * dx
@@ -181,7 +212,11 @@ pub fn add_walls(case: &Case, parts: &mut Particles) {
             }
             Side::Bottom | Side::Top => {
                 for k in 0..nl {
-                    let y = if w.side == Side::Bottom { d.min[1] - (k as f64 + 0.5) * dx } else { d.max[1] + (k as f64 + 0.5) * dx };
+                    let y = if w.side == Side::Bottom {
+                        d.min[1] - (k as f64 + 0.5) * dx
+                    } else {
+                        d.max[1] + (k as f64 + 0.5) * dx
+                    };
                     for i in 0..nx {
                         pts.push(V2::new(d.min[0] + (i as f64 + 0.5) * dx, y));
                     }
@@ -200,6 +235,10 @@ pub fn add_walls(case: &Case, parts: &mut Particles) {
 fn segment_distance(p: V2, a: V2, b: V2) -> f64 {
     let ab = b - a;
     let l2 = ab.norm_squared();
-    let t = if l2 > 0.0 { ((p - a).dot(&ab) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    let t = if l2 > 0.0 {
+        ((p - a).dot(&ab) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     (p - (a + ab * t)).norm()
 }

@@ -26,7 +26,9 @@ impl DtLimit {
 
     /// The limit of a `name()` (a checkpoint stores it by name).
     pub fn from_name(name: &str) -> Option<DtLimit> {
-        [DtLimit::Acoustic, DtLimit::Viscous, DtLimit::Force, DtLimit::Output].into_iter().find(|l| l.name() == name)
+        [DtLimit::Acoustic, DtLimit::Viscous, DtLimit::Force, DtLimit::Output]
+            .into_iter()
+            .find(|l| l.name() == name)
     }
 }
 
@@ -35,7 +37,11 @@ impl DtLimit {
 pub fn stable_dt(cfl: f64, h: f64, c0: f64, u_max: f64, nu: f64, a_max: f64) -> (f64, DtLimit) {
     let ac = cfl * h / (c0 + u_max);
     let visc = if nu > 0.0 { 0.125 * h * h / nu } else { f64::INFINITY };
-    let force = if a_max > 0.0 { 0.25 * (h / a_max).sqrt() } else { f64::INFINITY };
+    let force = if a_max > 0.0 {
+        0.25 * (h / a_max).sqrt()
+    } else {
+        f64::INFINITY
+    };
     if ac <= visc && ac <= force {
         (ac, DtLimit::Acoustic)
     } else if visc <= force {

@@ -32,13 +32,18 @@ pub enum Live {
 /// Check that the `rerun` on PATH is the version we speak; Err explains how to fix it.
 pub fn check_viewer_version() -> Result<(), String> {
     let want = sdk_version();
-    let out = std::process::Command::new("rerun").arg("--version").output().map_err(|e| {
-        format!("cannot run the `rerun` viewer ({e}); install it with `pip install rerun-sdk=={want}`")
-    })?;
+    let out = std::process::Command::new("rerun")
+        .arg("--version")
+        .output()
+        .map_err(|e| format!("cannot run the `rerun` viewer ({e}); install it with `pip install rerun-sdk=={want}`"))?;
     let text = String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
     // `rerun --version` prints "rerun-cli 0.36.3 (…) …".
     let words: Vec<&str> = text.split_whitespace().collect();
-    let found = words.windows(2).find(|w| w[0] == "rerun-cli" || w[0] == "rerun").map(|w| w[1]).unwrap_or("");
+    let found = words
+        .windows(2)
+        .find(|w| w[0] == "rerun-cli" || w[0] == "rerun")
+        .map(|w| w[1])
+        .unwrap_or("");
     if found == want {
         Ok(())
     } else {
@@ -110,25 +115,40 @@ impl RerunSink {
                 }
                 Live::Connect(url) => {
                     let url = url.unwrap_or_else(|| rerun::DEFAULT_CONNECT_URL.to_string());
-                    b.connect_grpc_opts(url.clone()).map_err(|e| format!("cannot connect to the viewer at {url}: {e}"))?
+                    b.connect_grpc_opts(url.clone())
+                        .map_err(|e| format!("cannot connect to the viewer at {url}: {e}"))?
                 }
             };
             streams.push(Self::spawn_logger(rec, LIVE_QUEUE, true, Some(dropped.clone())));
         }
-        Ok(RerunSink { streams, dropped, frames: 0, finished: false })
+        Ok(RerunSink {
+            streams,
+            dropped,
+            frames: 0,
+            finished: false,
+        })
     }
 
     fn spawn_logger(rec: RecordingStream, cap: usize, lossy: bool, dropped: Option<Arc<AtomicU64>>) -> Stream {
         let (tx, rx) = bounded(cap);
         let (done_tx, done) = bounded(1);
         let thread = std::thread::Builder::new()
-            .name(if lossy { "rerun-live".into() } else { "rerun-record".into() })
+            .name(if lossy {
+                "rerun-live".into()
+            } else {
+                "rerun-record".into()
+            })
             .spawn(move || {
                 logger(rec, rx, dropped);
                 let _ = done_tx.send(());
             })
             .expect("spawn logger thread");
-        Stream { tx: Some(tx), thread: Some(thread), done, lossy }
+        Stream {
+            tx: Some(tx),
+            thread: Some(thread),
+            done,
+            lossy,
+        }
     }
 
     /// Frames the live stream dropped so far.
@@ -248,7 +268,11 @@ fn logger(rec: RecordingStream, rx: Receiver<Msg>, dropped: Option<Arc<AtomicU64
                 }
             }
             Msg::Finish(ending) => {
-                rec.log("log", &rerun::TextLog::new(format!("run ended: {ending}")).with_level(rerun::TextLogLevel::INFO)).ok();
+                rec.log(
+                    "log",
+                    &rerun::TextLog::new(format!("run ended: {ending}")).with_level(rerun::TextLogLevel::INFO),
+                )
+                .ok();
                 break;
             }
         }
@@ -285,7 +309,11 @@ pub fn sequential(v: f32, lo: f32, hi: f32) -> [u8; 4] {
         [94.0, 201.0, 98.0],
         [253.0, 231.0, 37.0],
     ];
-    let s = if hi > lo { ((v - lo) / (hi - lo)).clamp(0.0, 1.0) } else { 0.5 };
+    let s = if hi > lo {
+        ((v - lo) / (hi - lo)).clamp(0.0, 1.0)
+    } else {
+        0.5
+    };
     let x = s * 4.0;
     let k = (x.floor() as usize).min(3);
     let f = x - k as f32;
@@ -300,17 +328,31 @@ fn log_static(rec: &RecordingStream, info: &RunInfo) {
     // Rerun's 2-D views have y pointing down; the solver's y points up (gravity is −y). Flip each
     // spatial subtree once (a transform at the root is ignored), so positions stay the solver's.
     for root in ["fluid", "walls", "bodies", "probes"] {
-        rec.log_static(root, &rerun::Transform3D::from_scale([1.0, -1.0, 1.0])).ok();
+        rec.log_static(root, &rerun::Transform3D::from_scale([1.0, -1.0, 1.0]))
+            .ok();
     }
     rec.log_static(
         "case",
-        &rerun::TextDocument::new(format!("```toml\n{}\n```", info.case_toml)).with_media_type(rerun::MediaType::markdown()),
+        &rerun::TextDocument::new(format!("```toml\n{}\n```", info.case_toml))
+            .with_media_type(rerun::MediaType::markdown()),
     )
     .ok();
     let ctx = rerun::AnnotationContext::new([
-        (0u16, "interior", rerun::Rgba32::from_rgb(CLASS_COLOURS[0][0], CLASS_COLOURS[0][1], CLASS_COLOURS[0][2])),
-        (1u16, "near_surface", rerun::Rgba32::from_rgb(CLASS_COLOURS[1][0], CLASS_COLOURS[1][1], CLASS_COLOURS[1][2])),
-        (2u16, "free_surface", rerun::Rgba32::from_rgb(CLASS_COLOURS[2][0], CLASS_COLOURS[2][1], CLASS_COLOURS[2][2])),
+        (
+            0u16,
+            "interior",
+            rerun::Rgba32::from_rgb(CLASS_COLOURS[0][0], CLASS_COLOURS[0][1], CLASS_COLOURS[0][2]),
+        ),
+        (
+            1u16,
+            "near_surface",
+            rerun::Rgba32::from_rgb(CLASS_COLOURS[1][0], CLASS_COLOURS[1][1], CLASS_COLOURS[1][2]),
+        ),
+        (
+            2u16,
+            "free_surface",
+            rerun::Rgba32::from_rgb(CLASS_COLOURS[2][0], CLASS_COLOURS[2][1], CLASS_COLOURS[2][2]),
+        ),
     ]);
     rec.log_static("fluid/surface", &ctx).ok();
     rec.log_static(
@@ -332,7 +374,9 @@ fn log_static(rec: &RecordingStream, info: &RunInfo) {
     if !info.walls.is_empty() {
         rec.log_static(
             "walls",
-            &rerun::Points2D::new(info.walls.iter().copied()).with_radii([info.dx / 2.0]).with_colors([rerun::Color::from_rgb(90, 90, 90)]),
+            &rerun::Points2D::new(info.walls.iter().copied())
+                .with_radii([info.dx / 2.0])
+                .with_colors([rerun::Color::from_rgb(90, 90, 90)]),
         )
         .ok();
     }
@@ -342,23 +386,44 @@ fn log_static(rec: &RecordingStream, info: &RunInfo) {
         let path = format!("probes/{name}");
         let colour = rerun::Color::from_rgb(230, 0, 200);
         if pts.len() > 1 {
-            rec.log_static(path.as_str(), &rerun::LineStrips2D::new([pts.clone()]).with_radii([info.dx]).with_colors([colour]).with_draw_order(100.0)).ok();
+            rec.log_static(
+                path.as_str(),
+                &rerun::LineStrips2D::new([pts.clone()])
+                    .with_radii([info.dx])
+                    .with_colors([colour])
+                    .with_draw_order(100.0),
+            )
+            .ok();
         } else {
-            rec.log_static(path.as_str(), &rerun::Points2D::new(pts.iter().copied()).with_radii([1.5 * info.dx]).with_colors([colour]).with_draw_order(100.0)).ok();
+            rec.log_static(
+                path.as_str(),
+                &rerun::Points2D::new(pts.iter().copied())
+                    .with_radii([1.5 * info.dx])
+                    .with_colors([colour])
+                    .with_draw_order(100.0),
+            )
+            .ok();
         }
     }
-    blueprint().send(rec, rerun::blueprint::BlueprintActivation::default()).ok();
+    blueprint()
+        .send(rec, rerun::blueprint::BlueprintActivation::default())
+        .ok();
 }
 
 /// The default layout: three fluid views side by side, the series below (recording.md).
 pub fn blueprint() -> rerun::blueprint::Blueprint {
     use rerun::blueprint::components::PanelState;
     use rerun::blueprint::{
-        Blueprint, BlueprintPanel, Horizontal, SelectionPanel, Spatial2DView, TextDocumentView, TimePanel, TimeSeriesView,
-        Vertical,
+        Blueprint, BlueprintPanel, Horizontal, SelectionPanel, Spatial2DView, TextDocumentView, TimePanel,
+        TimeSeriesView, Vertical,
     };
     let view = |name: &str, what: &str| {
-        Spatial2DView::new(name).with_origin("/").with_contents([what.to_string(), "/walls".into(), "/bodies/**".into(), "/probes/**".into()])
+        Spatial2DView::new(name).with_origin("/").with_contents([
+            what.to_string(),
+            "/walls".into(),
+            "/bodies/**".into(),
+            "/probes/**".into(),
+        ])
     };
     Blueprint::new(Vertical::new([
         Horizontal::new([
@@ -375,7 +440,11 @@ pub fn blueprint() -> rerun::blueprint::Blueprint {
     ]))
     .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
     .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
-    .with_time_panel(TimePanel::new().with_state(PanelState::Collapsed).with_timeline("sim_time"))
+    .with_time_panel(
+        TimePanel::new()
+            .with_state(PanelState::Collapsed)
+            .with_timeline("sim_time"),
+    )
 }
 
 fn values(frame: &Frame) -> rerun::AnyValues {
@@ -399,24 +468,34 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame) {
     let wmax = info.vorticity_max;
     rec.log(
         "fluid/vorticity",
-        &rerun::Points2D::new(pos()).with_radii([r]).with_colors(f.vorticity.iter().map(|&w| {
-            let c = diverging(w, wmax);
-            rerun::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3])
-        })),
+        &rerun::Points2D::new(pos())
+            .with_radii([r])
+            .with_colors(f.vorticity.iter().map(|&w| {
+                let c = diverging(w, wmax);
+                rerun::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3])
+            })),
     )
     .ok();
     rec.log("fluid/vorticity", &vals).ok();
     let [p0, p1] = info.pressure_range;
     rec.log(
         "fluid/pressure",
-        &rerun::Points2D::new(pos()).with_radii([r]).with_colors(f.pressure.iter().map(|&p| {
-            let c = sequential(p, p0, p1);
-            rerun::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3])
-        })),
+        &rerun::Points2D::new(pos())
+            .with_radii([r])
+            .with_colors(f.pressure.iter().map(|&p| {
+                let c = sequential(p, p0, p1);
+                rerun::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3])
+            })),
     )
     .ok();
     rec.log("fluid/pressure", &vals).ok();
-    rec.log("fluid/surface", &rerun::Points2D::new(pos()).with_radii([r]).with_class_ids(f.class.iter().map(|&c| c as u16))).ok();
+    rec.log(
+        "fluid/surface",
+        &rerun::Points2D::new(pos())
+            .with_radii([r])
+            .with_class_ids(f.class.iter().map(|&c| c as u16)),
+    )
+    .ok();
     rec.log("fluid/surface", &vals).ok();
     if info.free_surface {
         let len = 2.0 * info.dx;
@@ -431,12 +510,16 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame) {
     for b in &frame.bodies {
         rec.log(
             format!("bodies/{}/outline", b.name),
-            &rerun::LineStrips2D::new([b.outline.clone()]).with_colors([rerun::Color::from_rgb(20, 20, 20)]).with_radii([r / 2.0]),
+            &rerun::LineStrips2D::new([b.outline.clone()])
+                .with_colors([rerun::Color::from_rgb(20, 20, 20)])
+                .with_radii([r / 2.0]),
         )
         .ok();
         rec.log(
             format!("bodies/{}/particles", b.name),
-            &rerun::Points2D::new(b.particles.iter().copied()).with_radii([r]).with_colors([rerun::Color::from_rgb(120, 120, 120)]),
+            &rerun::Points2D::new(b.particles.iter().copied())
+                .with_radii([r])
+                .with_colors([rerun::Color::from_rgb(120, 120, 120)]),
         )
         .ok();
     }
@@ -447,7 +530,11 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame) {
         rec.log(plot_path(&c.name), &rerun::Scalars::single(*v)).ok();
     }
     for m in &frame.log {
-        rec.log("log", &rerun::TextLog::new(m.clone()).with_level(rerun::TextLogLevel::WARN)).ok();
+        rec.log(
+            "log",
+            &rerun::TextLog::new(m.clone()).with_level(rerun::TextLogLevel::WARN),
+        )
+        .ok();
     }
 }
 

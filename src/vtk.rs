@@ -41,7 +41,10 @@ fn i32s(v: &[i32]) -> String {
 }
 
 fn array(out: &mut String, ty: &str, name: &str, comps: usize, data: String) {
-    let _ = writeln!(out, r#"        <DataArray type="{ty}" Name="{name}" NumberOfComponents="{comps}" format="binary">{data}</DataArray>"#);
+    let _ = writeln!(
+        out,
+        r#"        <DataArray type="{ty}" Name="{name}" NumberOfComponents="{comps}" format="binary">{data}</DataArray>"#
+    );
 }
 
 /// One PolyData file of points with vertex cells and the given point fields.
@@ -49,7 +52,10 @@ fn polydata(points: &[[f64; 2]], fields: &[(&str, Field)]) -> String {
     let n = points.len();
     let mut s = String::new();
     s.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt32\">\n  <PolyData>\n");
-    let _ = writeln!(s, r#"    <Piece NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="0" NumberOfStrips="0" NumberOfPolys="0">"#);
+    let _ = writeln!(
+        s,
+        r#"    <Piece NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="0" NumberOfStrips="0" NumberOfPolys="0">"#
+    );
     s.push_str("      <PointData>\n");
     for (name, f) in fields {
         match f {
@@ -98,14 +104,29 @@ impl VtkWriter {
         std::fs::create_dir_all(&dir)?;
         let series = names
             .iter()
-            .map(|n| (n.clone(), prior_times.iter().enumerate().map(|(k, &t)| (t, format!("{n}_{k:06}.vtp"))).collect()))
+            .map(|n| {
+                (
+                    n.clone(),
+                    prior_times
+                        .iter()
+                        .enumerate()
+                        .map(|(k, &t)| (t, format!("{n}_{k:06}.vtp")))
+                        .collect(),
+                )
+            })
             .collect();
-        Ok(VtkWriter { dir, series, frame: prior_times.len() })
+        Ok(VtkWriter {
+            dir,
+            series,
+            frame: prior_times.len(),
+        })
     }
 
     /// The collection names of a case: `particles` and `body_<name>` for each body.
     pub fn names(case: &crate::case::Case) -> Vec<String> {
-        std::iter::once("particles".to_string()).chain(case.bodies.iter().map(|b| format!("body_{}", b.name))).collect()
+        std::iter::once("particles".to_string())
+            .chain(case.bodies.iter().map(|b| format!("body_{}", b.name)))
+            .collect()
     }
 
     fn add(&mut self, series: &str, t: f64, body: String) -> std::io::Result<()> {
@@ -135,11 +156,17 @@ impl VtkWriter {
         let p = &s.parts;
         let pts: Vec<[f64; 2]> = order.iter().map(|&i| [p.x[i].x, p.x[i].y]).collect();
         let fields = vec![
-            ("velocity", Field::Vector(order.iter().map(|&i| [p.u[i].x, p.u[i].y]).collect())),
+            (
+                "velocity",
+                Field::Vector(order.iter().map(|&i| [p.u[i].x, p.u[i].y]).collect()),
+            ),
             ("pressure", Field::Scalar(order.iter().map(|&i| p.p[i]).collect())),
             ("density", Field::Scalar(order.iter().map(|&i| p.rho[i]).collect())),
             ("mass", Field::Scalar(order.iter().map(|&i| p.m[i]).collect())),
-            ("vorticity", Field::Scalar(order.iter().map(|&i| if i < nf { w[i] } else { 0.0 }).collect())),
+            (
+                "vorticity",
+                Field::Scalar(order.iter().map(|&i| if i < nf { w[i] } else { 0.0 }).collect()),
+            ),
             ("lambda", Field::Scalar(order.iter().map(|&i| p.lambda[i]).collect())),
             ("class", Field::Int(order.iter().map(|&i| p.class[i] as i32).collect())),
             ("kind", Field::Int(order.iter().map(|&i| p.kind[i] as i32).collect())),
@@ -150,8 +177,14 @@ impl VtkWriter {
             let r: Vec<usize> = b.range().collect();
             let pts: Vec<[f64; 2]> = r.iter().map(|&i| [p.x[i].x, p.x[i].y]).collect();
             let fields = vec![
-                ("velocity", Field::Vector(r.iter().map(|&i| [p.u[i].x, p.u[i].y]).collect())),
-                ("acceleration", Field::Vector(r.iter().map(|&i| [p.a_ghost[i].x, p.a_ghost[i].y]).collect())),
+                (
+                    "velocity",
+                    Field::Vector(r.iter().map(|&i| [p.u[i].x, p.u[i].y]).collect()),
+                ),
+                (
+                    "acceleration",
+                    Field::Vector(r.iter().map(|&i| [p.a_ghost[i].x, p.a_ghost[i].y]).collect()),
+                ),
                 ("pressure", Field::Scalar(r.iter().map(|&i| p.p[i]).collect())),
                 ("density", Field::Scalar(r.iter().map(|&i| p.rho[i]).collect())),
                 ("material_s", Field::Scalar(b.mat.iter().map(|m| m.x).collect())),

@@ -3,8 +3,14 @@
 use std::process::Command;
 
 fn deltafish(args: &[&str]) -> (i32, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_deltafish")).args(args).output().unwrap();
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
+    let out = Command::new(env!("CARGO_BIN_EXE_deltafish"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 fn expect_bad(sets: &[&str], needle: &[&str]) {
@@ -30,7 +36,11 @@ fn expect_bad_in(case: &str, sets: &[&str], needle: &[&str]) {
 fn tempdir() -> std::path::PathBuf {
     use std::sync::atomic::{AtomicUsize, Ordering};
     static N: AtomicUsize = AtomicUsize::new(0);
-    std::env::temp_dir().join(format!("deltafish-bad-{}-{}", std::process::id(), N.fetch_add(1, Ordering::SeqCst)))
+    std::env::temp_dir().join(format!(
+        "deltafish-bad-{}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::SeqCst)
+    ))
 }
 
 #[test]
@@ -40,14 +50,20 @@ fn unknown_field_is_named() {
 
 #[test]
 fn unknown_variant_lists_the_known_ones() {
-    expect_bad(&["scheme.diffusion=fickian"], &["scheme.diffusion", "fickian", "antuono", "molteni_colagrossi"]);
+    expect_bad(
+        &["scheme.diffusion=fickian"],
+        &["scheme.diffusion", "fickian", "antuono", "molteni_colagrossi"],
+    );
     expect_bad(&["scheme.shifting=lind2012"], &["scheme.shifting", "sun2017", "none"]);
     expect_bad(&["time.integrator=euler"], &["time.integrator", "rk4", "rk2"]);
 }
 
 #[test]
 fn non_positive_spacing_is_refused() {
-    expect_bad(&["discretisation.dx=-0.02"], &["discretisation.dx", "-0.02", "positive"]);
+    expect_bad(
+        &["discretisation.dx=-0.02"],
+        &["discretisation.dx", "-0.02", "positive"],
+    );
     expect_bad(&["discretisation.dx=0"], &["discretisation.dx", "positive"]);
     expect_bad(&["discretisation.dx=0.03"], &["discretisation.dx", "whole number"]);
 }
@@ -58,32 +74,104 @@ fn wrong_type_and_bad_values_are_refused() {
     expect_bad(&["fluid.nu=-1"], &["fluid.nu", "-1"]);
     expect_bad(&["initial.perturb=0.9"], &["initial.perturb", "0.9"]);
     expect_bad(&["time.t_end=1e9"], &["time.t_end", "max_steps"]);
-    expect_bad(&["fluid.blocks=[[0.0, 0.0, 2.0, 1.0]]"], &["fluid.blocks[0]", "inside the domain"]);
-    expect_bad(&["domain.absorbing_layer=-0.1"], &["domain.absorbing_layer", "-0.1", "zero or a positive number (m)"]);
-    expect_bad(&["domain.absorbing_layer=0.6"], &["domain.absorbing_layer", "0.6", "less than half the domain's smaller extent (0.5 m)"]);
-    expect_bad(&["domain.absorbing_layer=0.1", "fluid.gravity=[0.0, -9.81]"], &["domain.absorbing_layer", "0.1", "must be 0 with gravity"]);
-    expect_bad(&["output.checkpoint_every=200.0"], &["output.checkpoint_every", "200", "at most time.t_end = 2 s", "not steps"]);
-    expect_bad(&["fluid.background_pressure=nan"], &["fluid.background_pressure", "NaN", "finite number (Pa)"]);
-    expect_bad_in("cases/dam_break.toml", &["fluid.background_pressure=100.0"], &["fluid.background_pressure", "100", "open: top", "free surface holds p = 0"]);
+    expect_bad(
+        &["fluid.blocks=[[0.0, 0.0, 2.0, 1.0]]"],
+        &["fluid.blocks[0]", "inside the domain"],
+    );
+    expect_bad(
+        &["domain.absorbing_layer=-0.1"],
+        &["domain.absorbing_layer", "-0.1", "zero or a positive number (m)"],
+    );
+    expect_bad(
+        &["domain.absorbing_layer=0.6"],
+        &[
+            "domain.absorbing_layer",
+            "0.6",
+            "less than half the domain's smaller extent (0.5 m)",
+        ],
+    );
+    expect_bad(
+        &["domain.absorbing_layer=0.1", "fluid.gravity=[0.0, -9.81]"],
+        &["domain.absorbing_layer", "0.1", "must be 0 with gravity"],
+    );
+    expect_bad(
+        &["output.checkpoint_every=200.0"],
+        &[
+            "output.checkpoint_every",
+            "200",
+            "at most time.t_end = 2 s",
+            "not steps",
+        ],
+    );
+    expect_bad(
+        &["fluid.background_pressure=nan"],
+        &["fluid.background_pressure", "NaN", "finite number (Pa)"],
+    );
+    expect_bad_in(
+        "cases/dam_break.toml",
+        &["fluid.background_pressure=100.0"],
+        &[
+            "fluid.background_pressure",
+            "100",
+            "open: top",
+            "free surface holds p = 0",
+        ],
+    );
 }
 
 #[test]
 fn a_segment_sensor_outside_the_domain_or_with_bad_points_is_refused() {
     let c = "cases/dam_break.toml";
-    expect_bad_in(c, &[r#"diagnostics.probes=[{name="s",at=[3.2196,0.07],to=[3.3,0.16]}]"#], &["diagnostics.probes[0].to", "3.3", "must lie in the domain"]);
-    expect_bad_in(c, &[r#"diagnostics.probes=[{name="s",at=[3.2196,0.07],points=5}]"#], &["diagnostics.probes[0].points", "5", "needs `to`"]);
-    expect_bad_in(c, &[r#"diagnostics.probes=[{name="s",at=[3.2196,0.07],to=[3.2196,0.16],points=1}]"#], &["diagnostics.probes[0].points", "1", "2…1000"]);
+    expect_bad_in(
+        c,
+        &[r#"diagnostics.probes=[{name="s",at=[3.2196,0.07],to=[3.3,0.16]}]"#],
+        &["diagnostics.probes[0].to", "3.3", "must lie in the domain"],
+    );
+    expect_bad_in(
+        c,
+        &[r#"diagnostics.probes=[{name="s",at=[3.2196,0.07],points=5}]"#],
+        &["diagnostics.probes[0].points", "5", "needs `to`"],
+    );
+    expect_bad_in(
+        c,
+        &[r#"diagnostics.probes=[{name="s",at=[3.2196,0.07],to=[3.2196,0.16],points=1}]"#],
+        &["diagnostics.probes[0].points", "1", "2…1000"],
+    );
 }
 
 #[test]
 fn a_cut_start_outside_the_body_or_on_its_nose_is_refused() {
     let fish = "cases/fish_towed.toml";
-    expect_bad_in(fish, &["bodies[0].thin_body_cut_from=0.2"], &["bodies[0].thin_body_cut_from", "0.2", "must lie in [0.3, 1]"]);
-    expect_bad_in(fish, &["bodies[0].thin_body_cut_from=1.5"], &["bodies[0].thin_body_cut_from", "1.5", "must lie in [0.3, 1]"]);
-    expect_bad_in(fish, &["bodies[0].thin_body_cut_from=0.6", "bodies[0].thin_body_cut=false"], &["bodies[0].thin_body_cut_from", "needs thin_body_cut = true"]);
-    expect_bad_in(fish, &["bodies[0].thin_body_cut_to=1.5"], &["bodies[0].thin_body_cut_to", "1.5", "must lie in (0.3, 1]"]);
-    expect_bad_in(fish, &["bodies[0].thin_body_cut_from=0.6", "bodies[0].thin_body_cut_to=0.5"], &["bodies[0].thin_body_cut_to", "0.5", "must lie in (0.6, 1]"]);
-    expect_bad_in(fish, &["bodies[0].thin_body_cut_to=0.9", "bodies[0].thin_body_cut=false"], &["bodies[0].thin_body_cut_to", "needs thin_body_cut = true"]);
+    expect_bad_in(
+        fish,
+        &["bodies[0].thin_body_cut_from=0.2"],
+        &["bodies[0].thin_body_cut_from", "0.2", "must lie in [0.3, 1]"],
+    );
+    expect_bad_in(
+        fish,
+        &["bodies[0].thin_body_cut_from=1.5"],
+        &["bodies[0].thin_body_cut_from", "1.5", "must lie in [0.3, 1]"],
+    );
+    expect_bad_in(
+        fish,
+        &["bodies[0].thin_body_cut_from=0.6", "bodies[0].thin_body_cut=false"],
+        &["bodies[0].thin_body_cut_from", "needs thin_body_cut = true"],
+    );
+    expect_bad_in(
+        fish,
+        &["bodies[0].thin_body_cut_to=1.5"],
+        &["bodies[0].thin_body_cut_to", "1.5", "must lie in (0.3, 1]"],
+    );
+    expect_bad_in(
+        fish,
+        &["bodies[0].thin_body_cut_from=0.6", "bodies[0].thin_body_cut_to=0.5"],
+        &["bodies[0].thin_body_cut_to", "0.5", "must lie in (0.6, 1]"],
+    );
+    expect_bad_in(
+        fish,
+        &["bodies[0].thin_body_cut_to=0.9", "bodies[0].thin_body_cut=false"],
+        &["bodies[0].thin_body_cut_to", "needs thin_body_cut = true"],
+    );
     let (code, out) = deltafish(&["explain", fish, "--set", "bodies[0].thin_body_cut_from=0.6"]);
     assert_eq!(code, 0, "{out}");
 }
@@ -91,8 +179,16 @@ fn a_cut_start_outside_the_body_or_on_its_nose_is_refused() {
 #[test]
 fn tail_ghosts_needs_the_cut_and_a_known_name() {
     let fish = "cases/fish_towed.toml";
-    expect_bad_in(fish, &["bodies[0].tail_ghosts=\"own_side\"", "bodies[0].thin_body_cut=false"], &["bodies[0].tail_ghosts", "own_side", "needs thin_body_cut = true"]);
-    expect_bad_in(fish, &["bodies[0].tail_ghosts=\"mirror\""], &["tail_ghosts", "mirror", "hidden", "own_side"]);
+    expect_bad_in(
+        fish,
+        &["bodies[0].tail_ghosts=\"own_side\"", "bodies[0].thin_body_cut=false"],
+        &["bodies[0].tail_ghosts", "own_side", "needs thin_body_cut = true"],
+    );
+    expect_bad_in(
+        fish,
+        &["bodies[0].tail_ghosts=\"mirror\""],
+        &["tail_ghosts", "mirror", "hidden", "own_side"],
+    );
     let (code, out) = deltafish(&["explain", fish, "--set", "bodies[0].tail_ghosts=\"own_side\""]);
     assert_eq!(code, 0, "{out}");
 }
@@ -104,10 +200,22 @@ fn a_set_without_equals_is_refused() {
 
 #[test]
 fn explain_prints_derived_quantities() {
-    let out = Command::new(env!("CARGO_BIN_EXE_deltafish")).args(["explain", "cases/taylor_green.toml"]).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_deltafish"))
+        .args(["explain", "cases/taylor_green.toml"])
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let s = String::from_utf8_lossy(&out.stdout);
-    for k in ["n_fluid", "2500", "reynolds", "100", "mach", "dt_limit", "acoustic", "steps_to_t_end"] {
+    for k in [
+        "n_fluid",
+        "2500",
+        "reynolds",
+        "100",
+        "mach",
+        "dt_limit",
+        "acoustic",
+        "steps_to_t_end",
+    ] {
         assert!(s.contains(k), "{k} missing from {s}");
     }
 }
@@ -116,14 +224,23 @@ fn explain_prints_derived_quantities() {
 fn explain_lists_the_closed_tanks_acoustic_modes_beside_the_tail_beat() {
     // fish.toml: 2.96 m × 1.48 m, c0 = 10 m/s: f_mn = 5 √((m/2.96)² + (n/1.48)²) Hz; the tail
     // beats at 1/0.278 s = 3.597 Hz, 5.0 % below the (1,1) mode's 3.777 Hz.
-    let out = Command::new(env!("CARGO_BIN_EXE_deltafish")).args(["explain", "cases/fish.toml"]).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_deltafish"))
+        .args(["explain", "cases/fish.toml"])
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let s = String::from_utf8_lossy(&out.stdout);
-    for k in ["tank_modes           (1,0) 1.69 Hz, (0,1) 3.38 Hz", "1f = 3.60 Hz: (1,1) 3.78 Hz (+5.0 %)"] {
+    for k in [
+        "tank_modes           (1,0) 1.69 Hz, (0,1) 3.38 Hz",
+        "1f = 3.60 Hz: (1,1) 3.78 Hz (+5.0 %)",
+    ] {
         assert!(s.contains(k), "{k} missing from {s}");
     }
     // With gravity (a free surface may exist) or an open side there are no rigid-box modes.
-    let out = Command::new(env!("CARGO_BIN_EXE_deltafish")).args(["explain", "cases/fish_near_surface.toml"]).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_deltafish"))
+        .args(["explain", "cases/fish_near_surface.toml"])
+        .output()
+        .unwrap();
     assert!(out.status.success());
     assert!(!String::from_utf8_lossy(&out.stdout).contains("tank_modes"));
 }
@@ -131,7 +248,12 @@ fn explain_lists_the_closed_tanks_acoustic_modes_beside_the_tail_beat() {
 #[test]
 fn an_output_directory_that_cannot_be_written_is_refused() {
     for extra in [vec!["--headless"], vec![]] {
-        let mut args = vec!["run", "cases/taylor_green.toml", "--out", "/proc/deltafish-cannot-write"];
+        let mut args = vec![
+            "run",
+            "cases/taylor_green.toml",
+            "--out",
+            "/proc/deltafish-cannot-write",
+        ];
         args.extend(extra);
         let (code, err) = deltafish(&args);
         assert_eq!(code, 2, "{err}");

@@ -22,7 +22,11 @@ fn lattice(n: usize, dx: f64) -> Vec<V2> {
 }
 
 fn periodic_unit() -> Domain {
-    Domain { min: V2::new(0.0, 0.0), max: V2::new(1.0, 1.0), periodic: [true, true] }
+    Domain {
+        min: V2::new(0.0, 0.0),
+        max: V2::new(1.0, 1.0),
+        periodic: [true, true],
+    }
 }
 
 fn tg_case(sets: &[&str]) -> Case {
@@ -42,7 +46,12 @@ fn kernel_normalisation_and_gradient_moments_on_a_lattice() {
     let vol = vec![dx * dx; x.len()];
     let i = 25 * 50 + 25;
     let nl = NeighbourList::build(&x, &dom, k.support(), 0.0, &|_, _| true);
-    let ctx = PairCtx { x: &x, domain: &dom, kernel: &k, cut: None };
+    let ctx = PairCtx {
+        x: &x,
+        domain: &dom,
+        kernel: &k,
+        cut: None,
+    };
     let mut sw = k.w(0.0) * dx * dx;
     let mut sg = V2::zeros();
     ctx.pairs(i, nl.of(i), |j, d, r, f| {
@@ -57,15 +66,21 @@ fn kernel_normalisation_and_gradient_moments_on_a_lattice() {
     for r in [0.1, 0.5, 1.0, 1.5, 1.9].map(|q| q * k.h) {
         let e = 1e-7 * k.h;
         let fd = (k.w(r + e) - k.w(r - e)) / (2.0 * e);
-        assert!((fd - k.dw_dr(r)).abs() < 1e-6 * fd.abs().max(1.0), "W'({r}) = {} vs fd {fd}", k.dw_dr(r));
+        assert!(
+            (fd - k.dw_dr(r)).abs() < 1e-6 * fd.abs().max(1.0),
+            "W'({r}) = {} vs fd {fd}",
+            k.dw_dr(r)
+        );
     }
     // ∫ W dA = 1 on a fine polar grid.
     let (nr, nt) = (4000, 1);
     let dr = k.support() / nr as f64;
-    let integral: f64 = (0..nr).map(|m| {
-        let r = (m as f64 + 0.5) * dr;
-        k.w(r) * 2.0 * std::f64::consts::PI * r * dr * nt as f64
-    }).sum();
+    let integral: f64 = (0..nr)
+        .map(|m| {
+            let r = (m as f64 + 0.5) * dr;
+            k.w(r) * 2.0 * std::f64::consts::PI * r * dr * nt as f64
+        })
+        .sum();
     assert!((integral - 1.0).abs() < 1e-6, "∫W = {integral}");
 }
 
@@ -89,7 +104,10 @@ fn neighbour_search_equals_brute_force_with_periodic_wrap_and_cell_edges() {
         assert_eq!(got, brute_force(&x, &dom, radius, i), "particle {i} at {:?}", x[i]);
     }
     // An open domain (grid from the bounding box) as well.
-    let open = Domain { periodic: [false, false], ..dom };
+    let open = Domain {
+        periodic: [false, false],
+        ..dom
+    };
     let nl = NeighbourList::build(&x, &open, radius, 0.0, &|_, _| true);
     for i in (0..x.len()).step_by(7) {
         let mut got: Vec<usize> = nl.of(i).iter().map(|&j| j as usize).collect();
@@ -116,7 +134,11 @@ fn renormalisation_is_identity_and_lambda_one_inside_a_full_lattice() {
 fn classes_of_a_half_filled_periodic_strip() {
     // Periodic in x, fluid in the lower half of [0,1]² (a flat free surface on top at y = 0.5).
     let dx = 0.02;
-    let dom = Domain { min: V2::new(0.0, 0.0), max: V2::new(1.0, 1.0), periodic: [true, false] };
+    let dom = Domain {
+        min: V2::new(0.0, 0.0),
+        max: V2::new(1.0, 1.0),
+        periodic: [true, false],
+    };
     let mut parts = Particles::default();
     for j in 0..25 {
         for i in 0..50 {
@@ -130,12 +152,19 @@ fn classes_of_a_half_filled_periodic_strip() {
     s.surface(None);
     // Rows by position (the solver reorders particles by cell).
     let rows = |s: &Solver, j: usize| -> Vec<usize> {
-        (0..s.parts.n_fluid).filter(|&i| ((s.parts.x[i].y / dx) - 0.5).round() as usize == j).collect()
+        (0..s.parts.n_fluid)
+            .filter(|&i| ((s.parts.x[i].y / dx) - 0.5).round() as usize == j)
+            .collect()
     };
     let row = |j: usize| rows(&s, j);
     assert_eq!(row(24).len(), 50);
     for i in row(24) {
-        assert_eq!(s.parts.class[i], SurfaceClass::FreeSurface, "top row, λ = {}", s.parts.lambda[i]);
+        assert_eq!(
+            s.parts.class[i],
+            SurfaceClass::FreeSurface,
+            "top row, λ = {}",
+            s.parts.lambda[i]
+        );
         let n = s.parts.normal[i];
         assert!(n.y > (10f64).to_radians().cos(), "top-row normal {n:?} not up");
     }
@@ -146,7 +175,12 @@ fn classes_of_a_half_filled_periodic_strip() {
     }
     for j in 3..=22 {
         for i in row(j) {
-            assert_eq!(s.parts.class[i], SurfaceClass::Interior, "row {j}: λ = {}", s.parts.lambda[i]);
+            assert_eq!(
+                s.parts.class[i],
+                SurfaceClass::Interior,
+                "row {j}: λ = {}",
+                s.parts.lambda[i]
+            );
         }
     }
     // With λ alone (eq. 15's thresholds) the flat surface's top row has λ ≈ 0.5: near surface.
@@ -161,7 +195,15 @@ fn classes_of_a_half_filled_periodic_strip() {
 }
 
 fn run_rows(case: &Case, steps: Option<u64>) -> run::Summary {
-    run::run(case, &Options { out_dir: None, progress: false, max_steps: steps }).unwrap()
+    run::run(
+        case,
+        &Options {
+            out_dir: None,
+            progress: false,
+            max_steps: steps,
+        },
+    )
+    .unwrap()
 }
 
 #[test]
@@ -201,7 +243,11 @@ fn taylor_green_re100_nx50_matches_the_exact_solution() {
     // perturbed lattice. Measured (seed 1): see README.
     let case = tg_case(&[]);
     let s = run_rows(&case, None);
-    let (linf, l1, ke) = (s.last("linf").unwrap(), s.last("l1").unwrap(), s.last("ke_ratio").unwrap());
+    let (linf, l1, ke) = (
+        s.last("linf").unwrap(),
+        s.last("l1").unwrap(),
+        s.last("ke_ratio").unwrap(),
+    );
     assert!((s.last("t").unwrap() - 2.0).abs() < 1e-12);
     assert!(linf <= 0.03, "linf = {linf}");
     assert!(l1 <= 0.03, "l1 = {l1}");
@@ -215,7 +261,9 @@ fn taylor_green_re100_nx50_matches_the_exact_solution() {
 fn shifting_rescues_the_perfect_lattice() {
     // On a perfect lattice the strain squeezes particles into lines that break up and dump
     // energy. δ+-SPH keeps KE/KE_exact ≥ 0.75 (measured 0.789, session 7); δ-SPH loses most of it (0.138).
-    let plus = run_rows(&tg_case(&["initial.perturb=0"]), None).last("ke_ratio").unwrap();
+    let plus = run_rows(&tg_case(&["initial.perturb=0"]), None)
+        .last("ke_ratio")
+        .unwrap();
     let plain = run_rows(&tg_case(&["initial.perturb=0", "scheme.shifting=\"none\""]), None)
         .last("ke_ratio")
         .unwrap();
@@ -234,8 +282,16 @@ fn lane_kernels_equal_the_scalar_ones_and_vanish_beyond_the_support() {
         ew = ew.max((w - k.w(r)).abs() / k.w(0.0));
         ef = ef.max((f - k.grad_factor(r)).abs() / k.grad_factor(0.0));
         // Same formula, products in another order: measured at most 2.1e-16 of W(0), F(0).
-        assert!((w - k.w(r)).abs() <= 1e-14 * k.w(0.0), "W at r = {r}: {w} vs {}", k.w(r));
-        assert!((f - k.grad_factor(r)).abs() <= 1e-14 * k.grad_factor(0.0), "F at r = {r}: {f} vs {}", k.grad_factor(r));
+        assert!(
+            (w - k.w(r)).abs() <= 1e-14 * k.w(0.0),
+            "W at r = {r}: {w} vs {}",
+            k.w(r)
+        );
+        assert!(
+            (f - k.grad_factor(r)).abs() <= 1e-14 * k.grad_factor(0.0),
+            "F at r = {r}: {f} vs {}",
+            k.grad_factor(r)
+        );
         if r >= 2.0 * k.h {
             assert_eq!((w, f), (0.0, 0.0));
         }

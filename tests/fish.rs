@@ -10,18 +10,33 @@ const L: f64 = 0.37;
 #[test]
 fn foil_area_and_centroid() {
     // reference-data.md: open edge 0.08221 c², centroid 0.4204 c; closed 0.08171 c², 0.4179 c.
-    for (edge, area, xc) in [(TrailingEdge::Open, 0.08221, 0.4204), (TrailingEdge::Closed, 0.08171, 0.4179)] {
+    for (edge, area, xc) in [
+        (TrailingEdge::Open, 0.08221, 0.4204),
+        (TrailingEdge::Closed, 0.08171, 0.4179),
+    ] {
         let foil = Naca::naca0012(L, edge);
         let (a, x) = foil.area_and_centroid();
-        assert!((a / (L * L) / area - 1.0).abs() < 1e-3, "{edge:?}: exact area {} c²", a / (L * L));
+        assert!(
+            (a / (L * L) / area - 1.0).abs() < 1e-3,
+            "{edge:?}: exact area {} c²",
+            a / (L * L)
+        );
         assert!((x / L / xc - 1.0).abs() < 1e-3, "{edge:?}: exact centroid {} c", x / L);
         // The ghost-particle fill at L/Δx = 100 carries the same area and centroid within 0.5 %.
         let dx = L / 100.0;
         let pts = foil.fill(dx);
         let a_fill = pts.len() as f64 * dx * dx;
         let x_fill = pts.iter().map(|p| p.0).sum::<f64>() / pts.len() as f64;
-        assert!((a_fill / (L * L) / area - 1.0).abs() < 5e-3, "{edge:?}: fill area {} c²", a_fill / (L * L));
-        assert!((x_fill / L / xc - 1.0).abs() < 5e-3, "{edge:?}: fill centroid {} c", x_fill / L);
+        assert!(
+            (a_fill / (L * L) / area - 1.0).abs() < 5e-3,
+            "{edge:?}: fill area {} c²",
+            a_fill / (L * L)
+        );
+        assert!(
+            (x_fill / L / xc - 1.0).abs() < 5e-3,
+            "{edge:?}: fill centroid {} c",
+            x_fill / L
+        );
     }
     let open = Naca::naca0012(L, TrailingEdge::Open);
     assert!((open.half_thickness(L) / L - 0.00126).abs() < 1e-5);
@@ -35,8 +50,16 @@ fn midline_follows_eq_24_and_the_envelopes() {
     for &t in &[0.05, 0.139, 0.278, 0.3, 0.77, 1.234] {
         for i in 0..=50 {
             let x = L * i as f64 / 50.0;
-            let a1 = if x <= 0.2 * L { 0.0 } else { ((x / L - 0.2) / 0.8).powi(2) };
-            let a2 = if t <= t_p { t / t_p - (2.0 * PI * t / t_p).sin() / (2.0 * PI) } else { 1.0 };
+            let a1 = if x <= 0.2 * L {
+                0.0
+            } else {
+                ((x / L - 0.2) / 0.8).powi(2)
+            };
+            let a2 = if t <= t_p {
+                t / t_p - (2.0 * PI * t / t_p).sin() / (2.0 * PI)
+            } else {
+                1.0
+            };
             let h = hmax * a1 * a2 * (2.0 * PI * (x / lam - t / t_p)).sin();
             let (r, _, _) = k.point(x, 0.0, t);
             assert!((r.y - h).abs() < 1e-15, "x = {x}, t = {t}: {} vs {h}", r.y);
@@ -50,11 +73,19 @@ fn midline_follows_eq_24_and_the_envelopes() {
     assert!((a_m - 1.0).abs() < 1e-6 && (a_p - 1.0).abs() < 1e-12);
     assert!(d_m.abs() < 1e-5 && d_p == 0.0, "slopes {d_m} {d_p}");
     // The tail's peak-to-peak excursion once the ramp is over is 2 h_max.
-    let ys: Vec<f64> = (0..1000).map(|m| k.point(L, 0.0, 1.0 + m as f64 * t_p / 1000.0).0.y).collect();
+    let ys: Vec<f64> = (0..1000)
+        .map(|m| k.point(L, 0.0, 1.0 + m as f64 * t_p / 1000.0).0.y)
+        .collect();
     let pp = ys.iter().cloned().fold(f64::MIN, f64::max) - ys.iter().cloned().fold(f64::MAX, f64::min);
     assert!((pp - 2.0 * hmax).abs() < 1e-4 * hmax, "peak-to-peak {pp}");
     // The wave runs from head to tail: the crest moves to larger x.
-    let crest = |t: f64| (0..2000).map(|i| L * i as f64 / 2000.0).filter(|&x| x > 0.6 * L).max_by(|&a, &b| k.point(a, 0.0, t).0.y.total_cmp(&k.point(b, 0.0, t).0.y)).unwrap();
+    let crest = |t: f64| {
+        (0..2000)
+            .map(|i| L * i as f64 / 2000.0)
+            .filter(|&x| x > 0.6 * L)
+            .max_by(|&a, &b| k.point(a, 0.0, t).0.y.total_cmp(&k.point(b, 0.0, t).0.y))
+            .unwrap()
+    };
     assert!(crest(1.0 + 0.02) > crest(1.0) || crest(1.0) > 0.99 * L);
 }
 
@@ -71,8 +102,14 @@ fn velocities_and_accelerations_are_the_time_derivatives_of_positions() {
             let (rp, vp, _) = k.point(s, n, t + e);
             let v_fd = (rp - rm) / (2.0 * e);
             let a_fd = (vp - vm) / (2.0 * e);
-            assert!((v - v_fd).norm() < 1e-6 * (1.0 + v.norm()), "v {v:?} vs {v_fd:?} at s = {s}, n = {n}, t = {t}");
-            assert!((a - a_fd).norm() < 1e-4 * (1.0 + a.norm()), "a {a:?} vs {a_fd:?} at s = {s}, n = {n}, t = {t}");
+            assert!(
+                (v - v_fd).norm() < 1e-6 * (1.0 + v.norm()),
+                "v {v:?} vs {v_fd:?} at s = {s}, n = {n}, t = {t}"
+            );
+            assert!(
+                (a - a_fd).norm() < 1e-4 * (1.0 + a.norm()),
+                "a {a:?} vs {a_fd:?} at s = {s}, n = {n}, t = {t}"
+            );
         }
     }
 }
@@ -164,18 +201,27 @@ fn a_thin_plate_keeps_a_pressure_difference_and_lets_no_fluid_through() {
     let kept = (pl - pr) / 2000.0;
     eprintln!("cut: left {pl:.1} Pa, right {pr:.1} Pa, kept {kept:.3}, crossed {crossed}");
     assert_eq!(crossed, 0, "fluid went through the plate");
-    assert!(kept > 0.9 && kept < 1.1, "pressure difference kept: {kept:.3} of the initial");
+    assert!(
+        kept > 0.9 && kept < 1.1,
+        "pressure difference kept: {kept:.3} of the initial"
+    );
     // Without the cut the two sides talk through the plate and the difference leaks away.
     let (pl0, pr0, _) = plate_run(false);
     let kept0 = (pl0 - pr0) / 2000.0;
     eprintln!("no cut: left {pl0:.1} Pa, right {pr0:.1} Pa, kept {kept0:.3}");
-    assert!(kept0 < kept - 0.1, "the cut should matter: {kept0:.3} without vs {kept:.3} with");
+    assert!(
+        kept0 < kept - 0.1,
+        "the cut should matter: {kept0:.3} without vs {kept:.3} with"
+    );
 }
 
 /// The Δt-weighted mean of a bodies.csv column over steps ending in (t0, t1].
 fn window_mean(dir: &std::path::Path, column: &str, t0: f64, t1: f64) -> f64 {
     let (names, rows) = deltafish::series::read(&dir.join("bodies.csv")).unwrap();
-    let (idt, ic) = (names.iter().position(|n| n == "dt").unwrap(), names.iter().position(|n| n == column).unwrap());
+    let (idt, ic) = (
+        names.iter().position(|n| n == "dt").unwrap(),
+        names.iter().position(|n| n == column).unwrap(),
+    );
     let sel: Vec<&Vec<f64>> = rows.iter().filter(|r| r[0] > t0 && r[0] <= t1).collect();
     let w: f64 = sel.iter().map(|r| r[idt]).sum();
     sel.iter().map(|r| r[ic] * r[idt]).sum::<f64>() / w
@@ -185,7 +231,9 @@ fn window_mean(dir: &std::path::Path, column: &str, t0: f64, t1: f64) -> f64 {
 fn cycle_means(dir: &std::path::Path, column: &str, period: f64) -> Vec<f64> {
     let (_, rows) = deltafish::series::read(&dir.join("bodies.csv")).unwrap();
     let n = (rows.last().unwrap()[0] / period + 1e-6) as usize;
-    (0..n).map(|k| window_mean(dir, column, k as f64 * period, (k + 1) as f64 * period + 1e-9)).collect()
+    (0..n)
+        .map(|k| window_mean(dir, column, k as f64 * period, (k + 1) as f64 * period + 1e-9))
+        .collect()
 }
 
 #[test]
@@ -214,7 +262,11 @@ fn behind_the_tail_fluid_sees_one_side_s_ghosts_or_none() {
     for mode in ["hidden", "own_side"] {
         let case = load(
             "cases/fish_towed.toml",
-            &["bodies[0].heading=30", "bodies[0].undulation.h_max=0.0", &format!("bodies[0].tail_ghosts=\"{mode}\"")],
+            &[
+                "bodies[0].heading=30",
+                "bodies[0].undulation.h_max=0.0",
+                &format!("bodies[0].tail_ghosts=\"{mode}\""),
+            ],
         );
         let dx = case.discretisation.dx;
         let (_, bodies) = deltafish::setup::particles_and_bodies(&case);
@@ -232,15 +284,24 @@ fn behind_the_tail_fluid_sees_one_side_s_ghosts_or_none() {
         let beside_down = lab(L - dx, -1.2 * dx);
         let behind_down = lab(L + 1.5 * dx, -0.3 * dx);
         assert!(!cut(e, 0, behind_down, 0), "{mode}: behind the tail nothing is cut");
-        assert!(!cut(e, 0, beside_up, 0), "{mode}: fluid above the tail sees fluid above it");
-        assert!(cut(e, 0, ghost_down, -1), "{mode}: the lower side's ghosts lie above the midline");
+        assert!(
+            !cut(e, 0, beside_up, 0),
+            "{mode}: fluid above the tail sees fluid above it"
+        );
+        assert!(
+            cut(e, 0, ghost_down, -1),
+            "{mode}: the lower side's ghosts lie above the midline"
+        );
         match mode {
             // Hidden: no per-side ghost at all (a hole where side +1's layers would stand).
             "hidden" => assert!(cut(e, 0, ghost_up, 1), "hidden: no per-side ghost is seen"),
             // Own side: the upper side's ghosts, and not the lower fluid they overlap.
             _ => {
                 assert!(!cut(e, 0, ghost_up, 1), "own_side: the upper side's ghosts are seen");
-                assert!(cut(e, 0, beside_down, 0), "own_side: fluid below the tail is not, its ghosts stand there");
+                assert!(
+                    cut(e, 0, beside_down, 0),
+                    "own_side: fluid below the tail is not, its ghosts stand there"
+                );
             }
         }
     }
@@ -264,15 +325,24 @@ fn a_cut_that_ends_ahead_of_the_tail_lets_the_last_part_be_seen_from_both_sides(
         let lab = |x: f64, y: f64| b.x + b.to_lab_vec(deltafish::V2::new(x, y));
         let across = |x: f64| b.crosses(lab(x * L, 1.5 * dx), lab(x * L, -1.5 * dx), 0, 0, 0.0);
         assert!(across(0.6), "{to:?}: a pair across the midline at 0.6 L is cut");
-        let aft: Vec<i8> = (0..b.mat.len()).filter(|&k| b.mat[k].x > 0.9 * L).map(|k| b.side[k]).collect();
+        let aft: Vec<i8> = (0..b.mat.len())
+            .filter(|&k| b.mat[k].x > 0.9 * L)
+            .map(|k| b.side[k])
+            .collect();
         match to {
             None => {
                 assert!(across(0.95), "the cut reaches the tail by default");
-                assert!(!aft.is_empty() && aft.iter().all(|&sd| sd != 0), "per-side layers to the tail: {aft:?}");
+                assert!(
+                    !aft.is_empty() && aft.iter().all(|&sd| sd != 0),
+                    "per-side layers to the tail: {aft:?}"
+                );
             }
             Some(_) => {
                 assert!(!across(0.95), "no cut aft of thin_body_cut_to");
-                assert!(!aft.is_empty() && aft.iter().all(|&sd| sd == 0), "one fill aft of the cut's end: {aft:?}");
+                assert!(
+                    !aft.is_empty() && aft.iter().all(|&sd| sd == 0),
+                    "one fill aft of the cut's end: {aft:?}"
+                );
             }
         }
     }
@@ -293,8 +363,14 @@ fn assert_time_derivatives(
         let (xm, vm, _) = at(b, t - eps, k);
         let v_fd = (xp - xm) / (2.0 * eps);
         let a_fd = (vp - vm) / (2.0 * eps);
-        assert!((v - v_fd).norm() < 1e-6 * (1.0 + v.norm()), "t = {t}, ghost {k}: v {v:?} vs {v_fd:?}");
-        assert!((a - a_fd).norm() < 1e-4 * (1.0 + a.norm()), "t = {t}, ghost {k}: a {a:?} vs {a_fd:?}");
+        assert!(
+            (v - v_fd).norm() < 1e-6 * (1.0 + v.norm()),
+            "t = {t}, ghost {k}: v {v:?} vs {v_fd:?}"
+        );
+        assert!(
+            (a - a_fd).norm() < 1e-4 * (1.0 + a.norm()),
+            "t = {t}, ghost {k}: a {a:?} vs {a_fd:?}"
+        );
     }
 }
 
@@ -324,7 +400,12 @@ fn a_turning_body_moves_its_ghosts_with_the_rotation() {
         // The centroid of the placed body is the state's r_c.
         at(&mut b, t, 0);
         let n = b.mass_pts.len() as f64;
-        let c = b.mass_pts.iter().map(|&m| b.material_point(m, t).0).sum::<deltafish::V2>() / n;
+        let c = b
+            .mass_pts
+            .iter()
+            .map(|&m| b.material_point(m, t).0)
+            .sum::<deltafish::V2>()
+            / n;
         assert!((c - b.rc).norm() < 1e-12, "t = {t}: centroid {c:?} vs r_c {:?}", b.rc);
     }
 }
@@ -342,7 +423,11 @@ fn in_a_vacuum(free: &str) -> (f64, f64, f64, f64) {
     let (ca, cb) = ([0.0, 0.5, 0.5, 1.0], [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0]);
     let (mut h_worst, mut w_max, mut h_def_max, mut rc_off) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     let centroid = |b: &deltafish::body::Body, t: f64| {
-        b.mass_pts.iter().map(|&m| b.material_point(m, t).0).sum::<deltafish::V2>() / b.mass_pts.len() as f64
+        b.mass_pts
+            .iter()
+            .map(|&m| b.material_point(m, t).0)
+            .sum::<deltafish::V2>()
+            / b.mass_pts.len() as f64
     };
     let mut t = 0.0;
     b.sync(t);
@@ -353,7 +438,10 @@ fn in_a_vacuum(free: &str) -> (f64, f64, f64, f64) {
         for st in 0..4 {
             if st > 0 {
                 let (_, v, a) = b.dofs();
-                b.set_dofs(std::array::from_fn(|d| p0[d] + ca[st] * dt * v[d]), std::array::from_fn(|d| v0[d] + ca[st] * dt * a[d]));
+                b.set_dofs(
+                    std::array::from_fn(|d| p0[d] + ca[st] * dt * v[d]),
+                    std::array::from_fn(|d| v0[d] + ca[st] * dt * a[d]),
+                );
                 b.sync(t + ca[st] * dt);
             }
             b.accelerate(g);
@@ -386,7 +474,10 @@ fn an_undulating_body_in_a_vacuum_keeps_zero_momentum() {
     // without the İ_c ω term |H| reaches 2.6e-4 and the test fails.
     let (h, h_def, w, rc) = in_a_vacuum("[\"x\", \"y\", \"yaw\"]");
     assert!(w > 0.05, "the body recoils in yaw: max |ω| = {w}");
-    assert!(h < 1e-6 * h_def, "angular momentum {h:e} vs the deformation's {h_def:e}");
+    assert!(
+        h < 1e-6 * h_def,
+        "angular momentum {h:e} vs the deformation's {h_def:e}"
+    );
     assert!(rc < 1e-9, "centroid moved {rc:e} m");
     // Yaw held, free in x and y: the head moves so that the centroid stays (A = −R q̈_c).
     // Measured: the centroid moves 8.4e-13 m; with A = F/M alone (the head, not the centroid,
@@ -410,23 +501,49 @@ fn the_fish_accelerates_head_first_from_rest() {
     // 0.066, 0.280, 0.379, 0.399 with the ghosts pulling but output refreshing the classes.)
     let case = load("cases/fish.toml", &["time.t_end=1.112"]);
     let dir = std::env::temp_dir().join(format!("deltafish-selfprop-{}", std::process::id()));
-    let opts = deltafish::run::Options { out_dir: Some(dir.clone()), progress: false, max_steps: None };
+    let opts = deltafish::run::Options {
+        out_dir: Some(dir.clone()),
+        progress: false,
+        max_steps: None,
+    };
     let s = deltafish::run::run(&case, &opts).unwrap();
     assert_eq!(s.ending, deltafish::run::Ending::Completed);
     let v = cycle_means(&dir, "body.fish.vx", 0.278);
     let fx = cycle_means(&dir, "body.fish.fx", 0.278);
     eprintln!("cycle-mean vx {v:?}, fx {fx:?}");
     assert_eq!(v.len(), 4);
-    assert!(v[0] > 0.0 && v[1] > v[0] && v[2] > v[1], "accelerates head first: {v:?}");
+    assert!(
+        v[0] > 0.0 && v[1] > v[0] && v[2] > v[1],
+        "accelerates head first: {v:?}"
+    );
     assert!(fx[0] > 0.0 && fx[1] > 0.0, "thrust while accelerating: {fx:?}");
-    assert!(v[3] > 0.25 && v[3] < 0.6, "period-4 speed {:.3} m/s (measured 0.370)", v[3]);
+    assert!(
+        v[3] > 0.25 && v[3] < 0.6,
+        "period-4 speed {:.3} m/s (measured 0.370)",
+        v[3]
+    );
     // The pressure thrust split by quarters of the body adds up to fx_pressure, period by period.
     let fp = cycle_means(&dir, "body.fish.fx_pressure", 0.278);
-    let q: Vec<Vec<f64>> = (1..=4).map(|k| cycle_means(&dir, &format!("body.fish.fx_pressure_q{k}"), 0.278)).collect();
+    let q: Vec<Vec<f64>> = (1..=4)
+        .map(|k| cycle_means(&dir, &format!("body.fish.fx_pressure_q{k}"), 0.278))
+        .collect();
     for p in 0..4 {
         let sum: f64 = q.iter().map(|qk| qk[p]).sum();
-        eprintln!("period {}: fx_pressure {:.4} = quarters {:.4} {:.4} {:.4} {:.4}", p + 1, fp[p], q[0][p], q[1][p], q[2][p], q[3][p]);
-        assert!((sum - fp[p]).abs() < 1e-9 * fp[p].abs().max(1.0), "period {}: quarters sum to {sum}, fx_pressure {}", p + 1, fp[p]);
+        eprintln!(
+            "period {}: fx_pressure {:.4} = quarters {:.4} {:.4} {:.4} {:.4}",
+            p + 1,
+            fp[p],
+            q[0][p],
+            q[1][p],
+            q[2][p],
+            q[3][p]
+        );
+        assert!(
+            (sum - fp[p]).abs() < 1e-9 * fp[p].abs().max(1.0),
+            "period {}: quarters sum to {sum}, fx_pressure {}",
+            p + 1,
+            fp[p]
+        );
     }
     let x = s.last("body.fish.x").unwrap();
     eprintln!("head at {x:.4} m");
@@ -446,9 +563,16 @@ fn a_fish_free_to_recoil_swims_with_a_bounded_yaw() {
     // (surge only: 0.071, 0.287). With the explicit coupling: 0.058 rad, 1.40 rad/s, 0.015 and
     // 0.059 m/s. With the torque's sign flipped the yaw runs away and the run blows up at
     // t = 0.077 s (measured with the explicit coupling and the earlier Δx/2 fluid clearance).
-    let case = load("cases/fish.toml", &["time.t_end=0.556", "bodies[0].free=[\"x\", \"y\", \"yaw\"]"]);
+    let case = load(
+        "cases/fish.toml",
+        &["time.t_end=0.556", "bodies[0].free=[\"x\", \"y\", \"yaw\"]"],
+    );
     let dir = std::env::temp_dir().join(format!("deltafish-yaw-{}", std::process::id()));
-    let opts = deltafish::run::Options { out_dir: Some(dir.clone()), progress: false, max_steps: None };
+    let opts = deltafish::run::Options {
+        out_dir: Some(dir.clone()),
+        progress: false,
+        max_steps: None,
+    };
     let s = deltafish::run::run(&case, &opts).unwrap();
     assert_eq!(s.ending, deltafish::run::Ending::Completed);
     let (h, rows) = deltafish::series::read(&dir.join("bodies.csv")).unwrap();
@@ -475,7 +599,11 @@ fn a_still_foil_feels_its_buoyancy_and_no_sideways_force() {
     // ≈ 0.63 Δx off instead of Δx/2 and Fy was 7 % too high (1.072; 1.141 at L/Δx = 25, now 1.081).
     let case = load("cases/foil_still.toml", &[]);
     let dir = std::env::temp_dir().join(format!("deltafish-buoyancy-{}", std::process::id()));
-    let opts = deltafish::run::Options { out_dir: Some(dir.clone()), progress: false, max_steps: None };
+    let opts = deltafish::run::Options {
+        out_dir: Some(dir.clone()),
+        progress: false,
+        max_steps: None,
+    };
     let s = deltafish::run::run(&case, &opts).unwrap();
     assert_eq!(s.ending, deltafish::run::Ending::Completed);
     let fy = window_mean(&dir, "body.foil.fy", 0.5, f64::INFINITY);
@@ -496,7 +624,10 @@ fn the_implicit_coupling_jacobian_is_the_force_s_derivative() {
     // leaves out). Measured: worst error 2.5e-4 of the largest entry; −K_xx = 0.024 M (surge),
     // −K_yy = 0.67 M (heave), −K_θθ = 1.05 I_c (yaw): the added mass of the ghost layers, which the
     // explicit loop multiplies by −K/M every stage (unstable once it passes 1; K scales with Δx).
-    let case = load("cases/fish.toml", &["discretisation.dx=0.0185", "bodies[0].free=[\"x\", \"y\", \"yaw\"]"]);
+    let case = load(
+        "cases/fish.toml",
+        &["discretisation.dx=0.0185", "bodies[0].free=[\"x\", \"y\", \"yaw\"]"],
+    );
     let mut s = deltafish::run::build(&case);
     for _ in 0..20 {
         deltafish::integrator::step(&mut s, case.time.t_end).unwrap();
@@ -539,8 +670,14 @@ fn the_implicit_coupling_jacobian_is_the_force_s_derivative() {
         -k[2][2] / b.inertia.ic,
         worst
     );
-    assert!(worst < 1e-3, "K differs from the force's finite differences by {worst:.2e} of its largest entry");
-    assert!(k[0][0] < 0.0 && k[1][1] < 0.0 && k[2][2] < 0.0, "the ghosts add mass: {k:?}");
+    assert!(
+        worst < 1e-3,
+        "K differs from the force's finite differences by {worst:.2e} of its largest entry"
+    );
+    assert!(
+        k[0][0] < 0.0 && k[1][1] < 0.0 && k[2][2] < 0.0,
+        "the ghosts add mass: {k:?}"
+    );
 }
 
 #[test]
@@ -556,7 +693,12 @@ fn a_light_fish_free_in_heave_and_yaw_stays_bounded_at_coarse_resolution() {
     for (coupling, bounded) in [("explicit", false), ("implicit", true)] {
         let case = load(
             "cases/fish.toml",
-            &["discretisation.dx=0.0247", "time.t_end=0.3", "bodies[0].free=[\"x\", \"y\", \"yaw\"]", &format!("bodies[0].coupling=\"{coupling}\"")],
+            &[
+                "discretisation.dx=0.0247",
+                "time.t_end=0.3",
+                "bodies[0].free=[\"x\", \"y\", \"yaw\"]",
+                &format!("bodies[0].coupling=\"{coupling}\""),
+            ],
         );
         let mut s = deltafish::run::build(&case);
         let (mut theta, mut omega, mut fy) = (0.0f64, 0.0f64, 0.0f64);
@@ -576,7 +718,11 @@ fn a_light_fish_free_in_heave_and_yaw_stays_bounded_at_coarse_resolution() {
             assert!(ok, "{coupling} coupling blew up at t = {:.4} s", s.t);
             assert!(theta < 0.2 && omega < 3.0 && fy < 50.0, "θ {theta}, ω {omega}, Fy {fy}");
         } else {
-            assert!(!ok || fy > 1e3, "the explicit loop was expected to run away (it ran to {:.3} s, max |Fy| {fy:.3})", s.t);
+            assert!(
+                !ok || fy > 1e3,
+                "the explicit loop was expected to run away (it ran to {:.3} s, max |Fy| {fy:.3})",
+                s.t
+            );
         }
     }
 }
@@ -586,11 +732,24 @@ fn a_body_that_runs_into_a_wall_stops_the_run_and_says_so() {
     // fish_towed at 1 m/s in a tank only 3.5 L long: the head (0.74 m) reaches the right wall
     // (1.3 m) at t ≈ 0.7 s. The run stops there with a message naming the body and the wall,
     // and keeps the series up to that point (before, the body went on through the wall).
-    let case = load("cases/fish_towed.toml", &["domain.max=[1.3, 1.48]", "bodies[0].velocity=[1.0, 0.0]", "time.t_end=1.5"]);
+    let case = load(
+        "cases/fish_towed.toml",
+        &[
+            "domain.max=[1.3, 1.48]",
+            "bodies[0].velocity=[1.0, 0.0]",
+            "time.t_end=1.5",
+        ],
+    );
     let dir = std::env::temp_dir().join(format!("deltafish-wallhit-{}", std::process::id()));
-    let opts = deltafish::run::Options { out_dir: Some(dir.clone()), progress: false, max_steps: None };
+    let opts = deltafish::run::Options {
+        out_dir: Some(dir.clone()),
+        progress: false,
+        max_steps: None,
+    };
     let s = deltafish::run::run(&case, &opts).unwrap();
-    let deltafish::run::Ending::BlowUp(m) = &s.ending else { panic!("the run should stop: {:?}", s.ending) };
+    let deltafish::run::Ending::BlowUp(m) = &s.ending else {
+        panic!("the run should stop: {:?}", s.ending)
+    };
     eprintln!("{m}");
     assert!(m.contains("body `fish`") && m.contains("right wall"), "{m}");
     let t = s.last("t").unwrap();

@@ -7,13 +7,57 @@ use rand::{Rng, SeedableRng};
 use std::time::{Duration, Instant};
 
 const TOKENS: &[&str] = &[
-    "0", "-1", "1e308", "-0.0", "nan", "inf", "\"x\"", "true", "[]", "[1.0]", "[0.0, 0.0, 0.0]", "{}", "=", "[[", "]]", "\n", "#", ".", "\"", "1e-300",
-    "rk4", "\"none\"", "[[walls]]\nname = \"w\"\nside = \"top\"\n", "[[check]]\nquantity = \"t\"\nmax = 1\n",
+    "0",
+    "-1",
+    "1e308",
+    "-0.0",
+    "nan",
+    "inf",
+    "\"x\"",
+    "true",
+    "[]",
+    "[1.0]",
+    "[0.0, 0.0, 0.0]",
+    "{}",
+    "=",
+    "[[",
+    "]]",
+    "\n",
+    "#",
+    ".",
+    "\"",
+    "1e-300",
+    "rk4",
+    "\"none\"",
+    "[[walls]]\nname = \"w\"\nside = \"top\"\n",
+    "[[check]]\nquantity = \"t\"\nmax = 1\n",
 ];
 const KEYS: &[&str] = &[
-    "time.t_end", "time.cfl", "time.integrator", "discretisation.dx", "discretisation.h_over_dx", "discretisation.skin", "fluid.nu", "fluid.rho0",
-    "fluid.u_ref", "fluid.gravity", "fluid.blocks", "initial.perturb", "initial.seed", "initial.flow", "scheme.shifting", "scheme.diffusion",
-    "scheme.shift_n", "scheme.max_shift", "domain.min", "domain.max", "domain.periodic", "output.every", "walls", "diagnostics.probes", "name",
+    "time.t_end",
+    "time.cfl",
+    "time.integrator",
+    "discretisation.dx",
+    "discretisation.h_over_dx",
+    "discretisation.skin",
+    "fluid.nu",
+    "fluid.rho0",
+    "fluid.u_ref",
+    "fluid.gravity",
+    "fluid.blocks",
+    "initial.perturb",
+    "initial.seed",
+    "initial.flow",
+    "scheme.shifting",
+    "scheme.diffusion",
+    "scheme.shift_n",
+    "scheme.max_shift",
+    "domain.min",
+    "domain.max",
+    "domain.periodic",
+    "output.every",
+    "walls",
+    "diagnostics.probes",
+    "name",
 ];
 
 #[test]
@@ -53,7 +97,13 @@ fn mutated_cases_never_panic_the_loader() {
         }
         let text: String = text.into_iter().collect();
         let sets: Vec<String> = (0..rng.gen_range(0..3))
-            .map(|_| format!("{}={}", KEYS[rng.gen_range(0..KEYS.len())], TOKENS[rng.gen_range(0..TOKENS.len())]))
+            .map(|_| {
+                format!(
+                    "{}={}",
+                    KEYS[rng.gen_range(0..KEYS.len())],
+                    TOKENS[rng.gen_range(0..TOKENS.len())]
+                )
+            })
             .collect();
         let r = std::panic::catch_unwind(|| Case::from_toml(&text, "fuzz", &sets).map(|c| c.to_toml()));
         match r {

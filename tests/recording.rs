@@ -31,20 +31,47 @@ fn a_recorded_run_decodes_with_every_path_timeline_and_frame() {
     let sets = ["time.t_end=0.05", "output.every=0.01"].map(String::from);
     let case = Case::load(std::path::Path::new("cases/taylor_green.toml"), &sets).unwrap();
     let kept = Arc::new(Mutex::new(Vec::new()));
-    let mut sinks: Vec<Box<dyn Sink>> =
-        vec![Box::new(RerunSink::new(Some(&rrd), None).unwrap()), Box::new(Keep(kept.clone()))];
-    let s = run::run_with(&case, &Options { out_dir: Some(dir.clone()), progress: false, max_steps: None }, &mut sinks).unwrap();
+    let mut sinks: Vec<Box<dyn Sink>> = vec![
+        Box::new(RerunSink::new(Some(&rrd), None).unwrap()),
+        Box::new(Keep(kept.clone())),
+    ];
+    let s = run::run_with(
+        &case,
+        &Options {
+            out_dir: Some(dir.clone()),
+            progress: false,
+            max_steps: None,
+        },
+        &mut sinks,
+    )
+    .unwrap();
     drop(sinks);
     assert_eq!(s.rows.len(), 6);
     let d = deltafish::recording::read(&rrd).unwrap();
     let paths = d.entity_paths();
-    for p in ["/case", "/fluid/surface", "/fluid/vorticity", "/fluid/pressure", "/log", "/plots/kinetic_energy", "/plots/max_speed", "/plots/dt", "/plots/linf", "/plots/l1"] {
+    for p in [
+        "/case",
+        "/fluid/surface",
+        "/fluid/vorticity",
+        "/fluid/pressure",
+        "/log",
+        "/plots/kinetic_energy",
+        "/plots/max_speed",
+        "/plots/dt",
+        "/plots/linf",
+        "/plots/l1",
+    ] {
         assert!(paths.contains(p), "{p} missing from {paths:?}");
     }
-    assert_eq!(d.timelines(), ["sim_time", "step"].map(String::from).into_iter().collect());
+    assert_eq!(
+        d.timelines(),
+        ["sim_time", "step"].map(String::from).into_iter().collect()
+    );
     assert!(d.archetypes("/case").contains("rerun.archetypes.TextDocument"));
     assert!(d.is_static("/case"));
-    assert!(d.archetypes("/fluid/surface").contains("rerun.archetypes.AnnotationContext"));
+    assert!(d
+        .archetypes("/fluid/surface")
+        .contains("rerun.archetypes.AnnotationContext"));
     assert!(d.archetypes("/fluid/surface").contains("rerun.archetypes.Points2D"));
     assert!(d.archetypes("/fluid/vorticity").contains("rerun.archetypes.Points2D"));
     assert!(d.archetypes("/log").contains("rerun.archetypes.TextLog"));
@@ -52,7 +79,12 @@ fn a_recorded_run_decodes_with_every_path_timeline_and_frame() {
     assert!(d.blueprint_chunks > 0, "no blueprint sent");
     let frames = kept.lock().unwrap().clone();
     assert_eq!(frames.len(), 6);
-    for e in ["/fluid/vorticity", "/fluid/pressure", "/fluid/surface", "/plots/kinetic_energy"] {
+    for e in [
+        "/fluid/vorticity",
+        "/fluid/pressure",
+        "/fluid/surface",
+        "/plots/kinetic_energy",
+    ] {
         let steps = d.steps(e);
         assert_eq!(steps.len(), frames.len(), "{e}");
         assert_eq!(steps, frames.iter().map(|f| f.step as i64).collect(), "{e}");
@@ -74,14 +106,27 @@ fn a_viewer_that_never_answers_does_not_hold_up_the_run() {
     // every frame.
     let dir = tmp("deaf");
     let rrd = dir.join("r.rrd");
-    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
     let url = format!("rerun+http://127.0.0.1:{port}/proxy");
     let sets = ["time.t_end=0.2", "output.every=0.002"].map(String::from);
     let case = Case::load(std::path::Path::new("cases/taylor_green.toml"), &sets).unwrap();
     let sink = RerunSink::new(Some(&rrd), Some(deltafish::viewer::Live::Connect(Some(url)))).unwrap();
     let mut sinks: Vec<Box<dyn Sink>> = vec![Box::new(sink)];
     let t0 = std::time::Instant::now();
-    let s = run::run_with(&case, &Options { out_dir: Some(dir.clone()), progress: false, max_steps: None }, &mut sinks).unwrap();
+    let s = run::run_with(
+        &case,
+        &Options {
+            out_dir: Some(dir.clone()),
+            progress: false,
+            max_steps: None,
+        },
+        &mut sinks,
+    )
+    .unwrap();
     drop(sinks);
     // Measured 4.7 s, of which up to 3 s is the live stream's bounded final flush.
     assert!(t0.elapsed().as_secs_f64() < 30.0);
@@ -100,21 +145,42 @@ fn a_fish_recording_holds_its_body_outline_particles_and_plots() {
     let sets = ["time.t_end=0.0556", "output.every=0.0278"].map(String::from);
     let case = Case::load(std::path::Path::new("cases/fish.toml"), &sets).unwrap();
     let kept = Arc::new(Mutex::new(Vec::new()));
-    let mut sinks: Vec<Box<dyn Sink>> =
-        vec![Box::new(RerunSink::new(Some(&rrd), None).unwrap()), Box::new(Keep(kept.clone()))];
-    let s = run::run_with(&case, &Options { out_dir: Some(dir.clone()), progress: false, max_steps: None }, &mut sinks).unwrap();
+    let mut sinks: Vec<Box<dyn Sink>> = vec![
+        Box::new(RerunSink::new(Some(&rrd), None).unwrap()),
+        Box::new(Keep(kept.clone())),
+    ];
+    let s = run::run_with(
+        &case,
+        &Options {
+            out_dir: Some(dir.clone()),
+            progress: false,
+            max_steps: None,
+        },
+        &mut sinks,
+    )
+    .unwrap();
     drop(sinks);
     let d = deltafish::recording::read(&rrd).unwrap();
-    assert!(d.archetypes("/bodies/fish/outline").contains("rerun.archetypes.LineStrips2D"));
-    assert!(d.archetypes("/bodies/fish/particles").contains("rerun.archetypes.Points2D"));
+    assert!(d
+        .archetypes("/bodies/fish/outline")
+        .contains("rerun.archetypes.LineStrips2D"));
+    assert!(d
+        .archetypes("/bodies/fish/particles")
+        .contains("rerun.archetypes.Points2D"));
     for q in ["x", "vx", "fx", "fy", "torque", "fx_pressure", "fx_viscous", "power"] {
         let p = format!("/plots/bodies/fish/{q}");
         assert!(d.archetypes(&p).contains("rerun.archetypes.Scalars"), "{p}");
     }
     let frames = kept.lock().unwrap().clone();
-    assert_eq!(d.steps("/bodies/fish/outline"), frames.iter().map(|f| f.step as i64).collect());
+    assert_eq!(
+        d.steps("/bodies/fish/outline"),
+        frames.iter().map(|f| f.step as i64).collect()
+    );
     let f = frames.last().unwrap();
-    assert_eq!(d.positions("/bodies/fish/particles", f.step as i64).unwrap(), f.bodies[0].particles);
+    assert_eq!(
+        d.positions("/bodies/fish/particles", f.step as i64).unwrap(),
+        f.bodies[0].particles
+    );
     let (names, rows) = deltafish::series::read(&dir.join("bodies.csv")).unwrap();
     assert_eq!(rows.len() as u64, s.steps, "one bodies.csv row per step");
     assert!(names.contains(&"body.fish.fx_viscous".to_string()));
@@ -129,12 +195,26 @@ fn a_recording_shows_where_each_probe_samples() {
     let sets = ["time.t_end=0.004"].map(String::from);
     let case = Case::load(std::path::Path::new("cases/dam_break.toml"), &sets).unwrap();
     let mut sinks: Vec<Box<dyn Sink>> = vec![Box::new(RerunSink::new(Some(&rrd), None).unwrap())];
-    run::run_with(&case, &Options { out_dir: Some(dir.clone()), progress: false, max_steps: None }, &mut sinks).unwrap();
+    run::run_with(
+        &case,
+        &Options {
+            out_dir: Some(dir.clone()),
+            progress: false,
+            max_steps: None,
+        },
+        &mut sinks,
+    )
+    .unwrap();
     drop(sinks);
     let d = deltafish::recording::read(&rrd).unwrap();
     assert!(d.archetypes("/probes/p1").contains("rerun.archetypes.Points2D"));
     assert!(d.is_static("/probes/p1"));
-    assert!(d.archetypes("/probes/p1_shifted").contains("rerun.archetypes.LineStrips2D"));
+    assert!(d
+        .archetypes("/probes/p1_shifted")
+        .contains("rerun.archetypes.LineStrips2D"));
     assert!(d.is_static("/probes/p1_shifted"));
-    assert!(d.archetypes("/probes").contains("rerun.archetypes.Transform3D"), "the solver's y-up, as /walls");
+    assert!(
+        d.archetypes("/probes").contains("rerun.archetypes.Transform3D"),
+        "the solver's y-up, as /walls"
+    );
 }

@@ -13,13 +13,20 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn checkpoints(dir: &Path) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir.join("checkpoints")).unwrap().map(|e| e.unwrap().path()).collect();
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir.join("checkpoints"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     v.sort();
     v
 }
 
 fn opts(dir: &Path) -> Options {
-    Options { out_dir: Some(dir.to_path_buf()), progress: false, max_steps: None }
+    Options {
+        out_dir: Some(dir.to_path_buf()),
+        progress: false,
+        max_steps: None,
+    }
 }
 
 /// Run `path` with `sets` in one go, and again from its middle checkpoint; compare.
@@ -34,21 +41,36 @@ fn restart_is_exact(tag: &str, path: &str, sets: &[&str], files: &[&str]) {
     assert_eq!(cps.len(), 2, "a checkpoint half-way and one at the end: {cps:?}");
     let half = tmp(&format!("{tag}-resumed"));
     let (c2, solver, lp) = deltafish::checkpoint::read(&cps[0], Some(&case)).unwrap();
-    assert!(solver.step > 0 && solver.step < s.steps, "checkpoint at step {} of {}", solver.step, s.steps);
+    assert!(
+        solver.step > 0 && solver.step < s.steps,
+        "checkpoint at step {} of {}",
+        solver.step,
+        s.steps
+    );
     let s2 = run::run_from(&c2, &opts(&half), &mut [], Some((solver, lp))).unwrap();
     assert_eq!(s2.steps, s.steps);
     assert_eq!(s2.rows.len(), s.rows.len());
     for (a, b) in s.rows.iter().zip(&s2.rows) {
-        assert!(a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()), "series rows differ:\n{a:?}\n{b:?}");
+        assert!(
+            a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()),
+            "series rows differ:\n{a:?}\n{b:?}"
+        );
     }
     for f in files {
-        assert_eq!(std::fs::read(whole.join(f)).unwrap(), std::fs::read(half.join(f)).unwrap(), "{f} differs");
+        assert_eq!(
+            std::fs::read(whole.join(f)).unwrap(),
+            std::fs::read(half.join(f)).unwrap(),
+            "{f} differs"
+        );
     }
     // The final state: the end-of-run checkpoints are byte-for-byte the same.
     let end_a = checkpoints(&whole).pop().unwrap();
     let end_b = checkpoints(&half).pop().unwrap();
     assert_eq!(end_a.file_name(), end_b.file_name());
-    assert!(std::fs::read(&end_a).unwrap() == std::fs::read(&end_b).unwrap(), "final states differ");
+    assert!(
+        std::fs::read(&end_a).unwrap() == std::fs::read(&end_b).unwrap(),
+        "final states differ"
+    );
     std::fs::remove_dir_all(&whole).ok();
     std::fs::remove_dir_all(&half).ok();
 }
@@ -68,7 +90,12 @@ fn the_fish_restarts_bit_for_bit() {
     restart_is_exact(
         "fish",
         "cases/fish.toml",
-        &["time.t_end=0.1112", "output.every=0.0278", "output.checkpoint_every=0.0556", "discretisation.dx=0.0185"],
+        &[
+            "time.t_end=0.1112",
+            "output.every=0.0278",
+            "output.checkpoint_every=0.0556",
+            "discretisation.dx=0.0185",
+        ],
         &["series.csv", "bodies.csv"],
     );
 }
@@ -100,22 +127,40 @@ fn a_checkpoint_of_another_case_or_version_is_refused() {
     run::run(&case, &opts(&dir)).unwrap();
     let cp = checkpoints(&dir).remove(0);
     let other = Case::load(Path::new("cases/taylor_green.toml"), &["fluid.nu=0.02".to_string()]).unwrap();
-    let e = deltafish::checkpoint::read(&cp, Some(&other)).err().expect("another case is refused").to_string();
-    assert!(e.contains("is from case `taylor_green`") && e.contains("case hash"), "{e}");
+    let e = deltafish::checkpoint::read(&cp, Some(&other))
+        .err()
+        .expect("another case is refused")
+        .to_string();
+    assert!(
+        e.contains("is from case `taylor_green`") && e.contains("case hash"),
+        "{e}"
+    );
     // Another version: rewrite the header's version.
     let bytes = std::fs::read(&cp).unwrap();
     let text = String::from_utf8_lossy(&bytes[..bytes.iter().position(|&b| b == b'\n').unwrap()]).to_string();
-    let forged = text.replace(&format!("\"deltafish_version\":\"{}\"", deltafish::VERSION), "\"deltafish_version\":\"0.0.1\"");
+    let forged = text.replace(
+        &format!("\"deltafish_version\":\"{}\"", deltafish::VERSION),
+        "\"deltafish_version\":\"0.0.1\"",
+    );
     assert_ne!(forged, text);
     let mut out = forged.into_bytes();
     out.extend_from_slice(&bytes[text.len()..]);
     let cp2 = dir.join("forged.dfc");
     std::fs::write(&cp2, out).unwrap();
-    let e = deltafish::checkpoint::read(&cp2, None).err().expect("another version is refused").to_string();
-    assert!(e.contains("written by deltafish 0.0.1") && e.contains("only resumed by the version that wrote it"), "{e}");
+    let e = deltafish::checkpoint::read(&cp2, None)
+        .err()
+        .expect("another version is refused")
+        .to_string();
+    assert!(
+        e.contains("written by deltafish 0.0.1") && e.contains("only resumed by the version that wrote it"),
+        "{e}"
+    );
     // A damaged file is refused, not a panic.
     std::fs::write(&cp2, &bytes[..bytes.len() / 2]).unwrap();
-    let e = deltafish::checkpoint::read(&cp2, None).err().expect("a truncated checkpoint is refused").to_string();
+    let e = deltafish::checkpoint::read(&cp2, None)
+        .err()
+        .expect("a truncated checkpoint is refused")
+        .to_string();
     assert!(e.contains("truncated"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -20,12 +20,21 @@ fn tmp(name: &str) -> PathBuf {
 
 /// The viewer, or None when it is not installed outside CI (in CI its absence fails).
 fn have_viewer() -> bool {
-    let ok = Command::new("rerun").arg("--version").output().is_ok_and(|o| o.status.success());
+    let ok = Command::new("rerun")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
     if !ok && std::env::var_os("CI").is_some() {
-        panic!("CI must install the viewer: pip install rerun-sdk=={}", deltafish::viewer::sdk_version());
+        panic!(
+            "CI must install the viewer: pip install rerun-sdk=={}",
+            deltafish::viewer::sdk_version()
+        );
     }
     if !ok {
-        eprintln!("skipping: no `rerun` viewer on PATH (pip install rerun-sdk=={})", deltafish::viewer::sdk_version());
+        eprintln!(
+            "skipping: no `rerun` viewer on PATH (pip install rerun-sdk=={})",
+            deltafish::viewer::sdk_version()
+        );
     }
     ok
 }
@@ -55,12 +64,18 @@ fn start_viewer(port: u16, save: &Path) -> Child {
 }
 
 fn signal(child: &Child, sig: &str) {
-    Command::new("kill").args([sig, &child.id().to_string()]).status().unwrap();
+    Command::new("kill")
+        .args([sig, &child.id().to_string()])
+        .status()
+        .unwrap();
 }
 
 /// Signal the viewer's whole process group (pip's `rerun` is a launcher around the binary).
 fn signal_group(child: &Child, sig: &str) {
-    Command::new("kill").args([sig, "--", &format!("-{}", child.id())]).status().unwrap();
+    Command::new("kill")
+        .args([sig, "--", &format!("-{}", child.id())])
+        .status()
+        .unwrap();
 }
 
 /// Stop the viewer with SIGINT (it then finishes writing its `--save` file) and wait for it,
@@ -103,7 +118,17 @@ fn a_live_stream_reaches_a_real_viewer() {
     let port = free_port();
     let mut viewer = start_viewer(port, &got);
     let out = Command::new(bin())
-        .args(["run", "cases/taylor_green.toml", "--set", "time.t_end=0.05", "--set", "output.every=0.01", "--connect", &url(port), "--out"])
+        .args([
+            "run",
+            "cases/taylor_green.toml",
+            "--set",
+            "time.t_end=0.05",
+            "--set",
+            "output.every=0.01",
+            "--connect",
+            &url(port),
+            "--out",
+        ])
         .arg(&dir)
         .output()
         .unwrap();
@@ -111,7 +136,12 @@ fn a_live_stream_reaches_a_real_viewer() {
     std::thread::sleep(Duration::from_millis(500));
     stop_viewer(&mut viewer);
     let d = deltafish::recording::read(&got).unwrap();
-    assert_eq!(d.steps("/fluid/vorticity").len(), 6, "the viewer received {:?}", d.summary());
+    assert_eq!(
+        d.steps("/fluid/vorticity").len(),
+        6,
+        "the viewer received {:?}",
+        d.summary()
+    );
     assert!(d.entity_paths().contains("/case"));
     assert!(d.blueprint_chunks > 0);
     // The run also recorded every frame locally.
@@ -127,7 +157,17 @@ fn killing_the_viewer_mid_run_loses_nothing() {
     let port = free_port();
     let mut viewer = start_viewer(port, &dir.join("received.rrd"));
     let run = Command::new(bin())
-        .args(["run", "cases/taylor_green.toml", "--set", "time.t_end=1.0", "--set", "output.every=0.01", "--connect", &url(port), "--out"])
+        .args([
+            "run",
+            "cases/taylor_green.toml",
+            "--set",
+            "time.t_end=1.0",
+            "--set",
+            "output.every=0.01",
+            "--connect",
+            &url(port),
+            "--out",
+        ])
         .arg(&dir)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -156,7 +196,11 @@ fn sigint_stops_cleanly_with_a_readable_recording() {
         .unwrap();
     let t0 = Instant::now();
     // Wait for a few frames to be written.
-    while deltafish::series::read(&dir.join("series.csv")).map(|(_, r)| r.len()).unwrap_or(0) < 5 {
+    while deltafish::series::read(&dir.join("series.csv"))
+        .map(|(_, r)| r.len())
+        .unwrap_or(0)
+        < 5
+    {
         assert!(t0.elapsed() < Duration::from_secs(60));
         std::thread::sleep(Duration::from_millis(100));
     }
@@ -183,7 +227,10 @@ fn a_blow_up_names_step_time_and_particle_and_keeps_everything() {
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
-    assert!(err.contains("numerical blow-up at step") && err.contains("particle"), "{err}");
+    assert!(
+        err.contains("numerical blow-up at step") && err.contains("particle"),
+        "{err}"
+    );
     let (frames, rows) = frames_and_rows(&rrd, &dir);
     assert!(frames >= 1 && frames == rows, "{frames} frames, {rows} rows");
     let run: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
@@ -223,7 +270,6 @@ fn the_real_viewer_opens_a_recording_and_draws_it() {
     assert!(bytes.len() > 100_000, "screenshot only {} bytes", bytes.len());
 }
 
-
 #[test]
 fn a_stalled_viewer_loses_live_frames_not_recorded_ones() {
     if !have_viewer() {
@@ -237,7 +283,17 @@ fn a_stalled_viewer_loses_live_frames_not_recorded_ones() {
     let mut viewer = start_viewer(port, &dir.join("received.rrd"));
     signal_group(&viewer, "-STOP");
     let out = Command::new(bin())
-        .args(["run", "cases/taylor_green.toml", "--set", "time.t_end=1.6", "--set", "output.every=0.002", "--connect", &url(port), "--out"])
+        .args([
+            "run",
+            "cases/taylor_green.toml",
+            "--set",
+            "time.t_end=1.6",
+            "--set",
+            "output.every=0.002",
+            "--connect",
+            &url(port),
+            "--out",
+        ])
         .arg(&dir)
         .output()
         .unwrap();

@@ -11,7 +11,11 @@ fn vtk_json(dir: &std::path::Path) -> serde_json::Value {
         .arg(dir.join("vtk"))
         .output()
         .expect("python3 runs");
-    assert!(out.status.success(), "vtk_check.py failed (is pip `vtk` installed?): {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "vtk_check.py failed (is pip `vtk` installed?): {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
@@ -25,16 +29,35 @@ fn vtp_files_parse_with_vtk_and_hold_the_solvers_values_at_the_series_times() {
     let _ = std::fs::remove_dir_all(&dir);
     let sets = ["time.t_end=0.03", "output.every=0.01", "output.vtk=true"].map(String::from);
     let case = Case::load(std::path::Path::new("cases/plate_channel.toml"), &sets).unwrap();
-    let s = run::run(&case, &Options { out_dir: Some(dir.clone()), progress: false, max_steps: None }).unwrap();
+    let s = run::run(
+        &case,
+        &Options {
+            out_dir: Some(dir.clone()),
+            progress: false,
+            max_steps: None,
+        },
+    )
+    .unwrap();
     let v = vtk_json(&dir);
     let fluid = v["particles"].as_array().unwrap();
     let body = v["body_plate"].as_array().unwrap();
     assert_eq!(fluid.len(), s.rows.len());
     assert_eq!(body.len(), s.rows.len());
     let built = run::build(&case);
-    let n_wall = built.parts.kind.iter().filter(|k| **k == deltafish::particles::Kind::Wall).count();
+    let n_wall = built
+        .parts
+        .kind
+        .iter()
+        .filter(|k| **k == deltafish::particles::Kind::Wall)
+        .count();
     let n_body = built.bodies[0].mat.len();
-    let (it, iu, ik, im, ifs) = (col(&s.columns, "t"), col(&s.columns, "max_speed"), col(&s.columns, "kinetic_energy"), col(&s.columns, "mass"), col(&s.columns, "free_surface_particles"));
+    let (it, iu, ik, im, ifs) = (
+        col(&s.columns, "t"),
+        col(&s.columns, "max_speed"),
+        col(&s.columns, "kinetic_energy"),
+        col(&s.columns, "mass"),
+        col(&s.columns, "free_surface_particles"),
+    );
     for (k, row) in s.rows.iter().enumerate() {
         let f = &fluid[k];
         assert_eq!(f["t"].as_f64().unwrap(), row[it], "pvd time of frame {k}");
@@ -45,16 +68,37 @@ fn vtp_files_parse_with_vtk_and_hold_the_solvers_values_at_the_series_times() {
         for (name, len) in f["lengths"].as_object().unwrap() {
             assert_eq!(len.as_u64().unwrap() as usize, n, "{name}");
         }
-        for name in ["velocity", "pressure", "density", "vorticity", "lambda", "class", "kind"] {
+        for name in [
+            "velocity",
+            "pressure",
+            "density",
+            "vorticity",
+            "lambda",
+            "class",
+            "kind",
+        ] {
             assert!(f["lengths"].get(name).is_some(), "field {name} missing");
         }
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1e-300);
-        assert!(close(f["max_speed"].as_f64().unwrap(), row[iu]), "max speed {} vs {}", f["max_speed"], row[iu]);
-        assert!(close(f["kinetic_energy"].as_f64().unwrap(), row[ik]), "KE {} vs {}", f["kinetic_energy"], row[ik]);
+        assert!(
+            close(f["max_speed"].as_f64().unwrap(), row[iu]),
+            "max speed {} vs {}",
+            f["max_speed"],
+            row[iu]
+        );
+        assert!(
+            close(f["kinetic_energy"].as_f64().unwrap(), row[ik]),
+            "KE {} vs {}",
+            f["kinetic_energy"],
+            row[ik]
+        );
         assert!(close(f["mass"].as_f64().unwrap(), row[im]));
         assert_eq!(f["free_surface"].as_f64().unwrap(), row[ifs]);
         assert_eq!(body[k]["n"].as_u64().unwrap() as usize, n_body);
-        assert!((body[k]["mean_x"].as_f64().unwrap() - 0.2).abs() < 1e-9, "the held plate stays at x = 0.2 m");
+        assert!(
+            (body[k]["mean_x"].as_f64().unwrap() - 0.2).abs() < 1e-9,
+            "the held plate stays at x = 0.2 m"
+        );
     }
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -5,7 +5,6 @@ use deltafish::case::Case;
 use deltafish::particles::{Kind, SurfaceClass};
 use deltafish::run::{self, Options};
 
-
 fn load(path: &str, sets: &[&str]) -> Case {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     Case::load(std::path::Path::new(path), &sets).unwrap()
@@ -27,7 +26,12 @@ fn hydrostatic_tank_settles_to_rho_g_d() {
         // No fluid particle crosses a wall (the tank is [0, 0.5] wide, floor at 0).
         for i in 0..s.parts.n_fluid {
             let x = s.parts.x[i];
-            assert!(x.x > 0.0 && x.x < 0.5 && x.y > 0.0, "particle {} at {x:?}, t = {}", s.parts.id[i], s.t);
+            assert!(
+                x.x > 0.0 && x.x < 0.5 && x.y > 0.0,
+                "particle {} at {x:?}, t = {}",
+                s.parts.id[i],
+                s.t
+            );
         }
     }
     s.surface(None);
@@ -54,7 +58,10 @@ fn hydrostatic_tank_settles_to_rho_g_d() {
         let exact = rho0 * g * (top - y);
         worst = worst.max((p - exact).abs() / exact);
     }
-    eprintln!("hydrostatic: max |u| = {umax:.3e} m/s, worst row error {:.3} %", 100.0 * worst);
+    eprintln!(
+        "hydrostatic: max |u| = {umax:.3e} m/s, worst row error {:.3} %",
+        100.0 * worst
+    );
     assert!(worst < 0.02, "worst row-mean pressure error {worst}");
 }
 
@@ -79,10 +86,18 @@ fn dam_break_classification_at_rest_and_during_the_run() {
     let mut s = run::build(&case);
     s.surface(None);
     let top_y = 0.292 - 0.5 * dx;
-    let top: Vec<usize> = (0..s.parts.n_fluid).filter(|&i| (s.parts.x[i].y - top_y).abs() < 0.25 * dx).collect();
+    let top: Vec<usize> = (0..s.parts.n_fluid)
+        .filter(|&i| (s.parts.x[i].y - top_y).abs() < 0.25 * dx)
+        .collect();
     assert_eq!(top.len(), 40);
     for &i in &top {
-        assert_eq!(s.parts.class[i], SurfaceClass::FreeSurface, "top row at {:?}, λ = {}", s.parts.x[i], s.parts.lambda[i]);
+        assert_eq!(
+            s.parts.class[i],
+            SurfaceClass::FreeSurface,
+            "top row at {:?}, λ = {}",
+            s.parts.x[i],
+            s.parts.lambda[i]
+        );
         // Normals point up within 10°, away from the column's free right side (its corner
         // normal points diagonally by construction).
         if s.parts.x[i].x < 0.146 - 2.0 * h {
@@ -94,7 +109,12 @@ fn dam_break_classification_at_rest_and_during_the_run() {
         let d = deep(s, 2.0 * 2.0 * h, dx);
         assert!(d.len() > 500, "{when}: only {} deep particles", d.len());
         for &i in &d {
-            assert_ne!(s.parts.class[i], SurfaceClass::FreeSurface, "{when}: deep particle at {:?} is free surface", s.parts.x[i]);
+            assert_ne!(
+                s.parts.class[i],
+                SurfaceClass::FreeSurface,
+                "{when}: deep particle at {:?} is free surface",
+                s.parts.x[i]
+            );
         }
     };
     check_deep(&s, "t = 0");
@@ -112,7 +132,12 @@ fn dam_break_classification_at_rest_and_during_the_run() {
         let tol = 0.0;
         for i in 0..s.parts.n_fluid {
             let x = s.parts.x[i];
-            assert!(x.x > -tol && x.x < 0.584 + tol && x.y > -tol, "particle {} crossed a wall: {x:?} at t = {}", s.parts.id[i], s.t);
+            assert!(
+                x.x > -tol && x.x < 0.584 + tol && x.y > -tol,
+                "particle {} crossed a wall: {x:?} at t = {}",
+                s.parts.id[i],
+                s.t
+            );
         }
     }
     s.surface(None);
@@ -131,7 +156,15 @@ fn dam_break_front_against_koshizuka_oka_and_martin_moyce() {
     // (30.0 % / 20.0 %) and round-off moved the KO figure by ±1.5 %. This test holds the
     // measured gap (< 24 %), so a regression shows; it does not meet the 5 % target.
     let case = load("cases/dam_break_column.toml", &[]);
-    let s = run::run(&case, &Options { out_dir: None, progress: false, max_steps: None }).unwrap();
+    let s = run::run(
+        &case,
+        &Options {
+            out_dir: None,
+            progress: false,
+            max_steps: None,
+        },
+    )
+    .unwrap();
     assert_eq!(s.ending, run::Ending::Completed);
     let outcomes = deltafish::check::evaluate(&case, std::path::Path::new("cases"), &s);
     for o in &outcomes {
@@ -172,27 +205,55 @@ fn dam_break_wall_pressure_against_de_courcy_2024() {
     let (g, h) = (9.81, 0.6);
     let ts = (g / h as f64).sqrt();
     let case = load("cases/dam_break.toml", &["time.t_end=1.385"]);
-    let s = run::run(&case, &Options { out_dir: None, progress: false, max_steps: None }).unwrap();
+    let s = run::run(
+        &case,
+        &Options {
+            out_dir: None,
+            progress: false,
+            max_steps: None,
+        },
+    )
+    .unwrap();
     assert_eq!(s.ending, run::Ending::Completed);
     let window_mean = |col: &str, tstar: f64| {
         let k = s.columns.iter().position(|c| c.name == col).unwrap();
-        let v: Vec<f64> = s.rows.iter().filter(|r| (r[0] * ts - tstar).abs() <= 0.05).map(|r| r[k] / (1000.0 * g * h)).collect();
+        let v: Vec<f64> = s
+            .rows
+            .iter()
+            .filter(|r| (r[0] * ts - tstar).abs() <= 0.05)
+            .map(|r| r[k] / (1000.0 * g * h))
+            .collect();
         assert!(v.len() >= 5, "{col} at {tstar}: {} samples", v.len());
         v.iter().sum::<f64>() / v.len() as f64
     };
-    for (col, y, tol) in [("pw_010", "0.010", 0.15), ("pw_100", "0.100", 0.15), ("p1", "0.267", 0.08)] {
+    for (col, y, tol) in [
+        ("pw_010", "0.010", 0.15),
+        ("pw_100", "0.100", 0.15),
+        ("p1", "0.267", 0.08),
+    ] {
         let refs = wall_pressure_reference("de_courcy_2024", y);
         assert_eq!(refs.len(), 7);
         for (tstar, p_ref) in refs.into_iter().filter(|(t, _)| *t >= 3.0) {
             let p = window_mean(col, tstar);
             eprintln!("y = {y} H, t√(g/H) = {tstar}: {p:.3} vs De Courcy {p_ref:.3}");
-            assert!((p - p_ref).abs() < tol, "y = {y} H, t√(g/H) = {tstar}: {p:.3} vs {p_ref:.3} (± {tol})");
+            assert!(
+                (p - p_ref).abs() < tol,
+                "y = {y} H, t√(g/H) = {tstar}: {p:.3} vs {p_ref:.3} (± {tol})"
+            );
         }
     }
     // Lower on the wall is higher pressure (the corner's stagnation flow), at every time.
     for tstar in [3.0, 3.4, 4.0, 4.5, 5.0, 5.5] {
-        let (a, b, c, d) = (window_mean("pw_010", tstar), window_mean("pw_100", tstar), window_mean("pw_200", tstar), window_mean("p1", tstar));
-        assert!(a > b && b > c && c > d, "t√(g/H) = {tstar}: {a:.3} {b:.3} {c:.3} {d:.3}");
+        let (a, b, c, d) = (
+            window_mean("pw_010", tstar),
+            window_mean("pw_100", tstar),
+            window_mean("pw_200", tstar),
+            window_mean("p1", tstar),
+        );
+        assert!(
+            a > b && b > c && c > d,
+            "t√(g/H) = {tstar}: {a:.3} {b:.3} {c:.3} {d:.3}"
+        );
     }
     assert!(window_mean("p1", 2.8) < 0.3 && window_mean("p1", 3.4) < 0.54);
     // `p1_shifted`: P1 as the δ-SPH validations that reproduce Buchner's first peak sample it, the
@@ -205,9 +266,15 @@ fn dam_break_wall_pressure_against_de_courcy_2024() {
     for (tstar, p_ref) in refs {
         let p = window_mean("p1_shifted", tstar);
         eprintln!("p1_shifted, t√(g/H) = {tstar}: {p:.3} vs Marrone 2011 {p_ref:.3}");
-        assert!((p - p_ref).abs() < 0.15, "p1_shifted at {tstar}: {p:.3} vs {p_ref:.3} (± 0.15)");
+        assert!(
+            (p - p_ref).abs() < 0.15,
+            "p1_shifted at {tstar}: {p:.3} vs {p_ref:.3} (± 0.15)"
+        );
     }
-    assert!(window_mean("p1_shifted", 2.8) > 0.45, "no first rise on the shifted sensor");
+    assert!(
+        window_mean("p1_shifted", 2.8) > 0.45,
+        "no first rise on the shifted sensor"
+    );
 }
 
 #[test]
@@ -221,7 +288,10 @@ fn plain_delta_sph_keeps_its_classes_current_and_survives_the_contact_line() {
     // wall face 0.169 Δx, front x* = 1.326 at t√(2g/L) = 0.769 (Koshizuka & Oka 1.252: +5.9 %, the
     // same as with shifting). The whole case to t = 0.27 s: 21.2 % / 19.4 % against KO / MM
     // (with shifting 21.0 % / 19.6 %).
-    let case = load("cases/dam_break_column.toml", &["time.t_end=0.12", "scheme.shifting=\"none\""]);
+    let case = load(
+        "cases/dam_break_column.toml",
+        &["time.t_end=0.12", "scheme.shifting=\"none\""],
+    );
     let dx = case.discretisation.dx;
     let mut s = run::build(&case);
     let nf = s.parts.n_fluid;
@@ -240,7 +310,9 @@ fn plain_delta_sph_keeps_its_classes_current_and_survives_the_contact_line() {
         // (Compared by particle id: a frame may re-sort the particles as the next step would.)
         if s.step.is_multiple_of(50) {
             let by_id = |v: &deltafish::scheme::Solver| {
-                let mut c: Vec<_> = (0..v.parts.n_fluid).map(|i| (v.parts.id[i], v.parts.class[i])).collect();
+                let mut c: Vec<_> = (0..v.parts.n_fluid)
+                    .map(|i| (v.parts.id[i], v.parts.class[i]))
+                    .collect();
                 c.sort_by_key(|&(id, _)| id);
                 c
             };
@@ -250,8 +322,15 @@ fn plain_delta_sph_keeps_its_classes_current_and_survives_the_contact_line() {
         }
     }
     let front = front_at.unwrap();
-    eprintln!("plain δ-SPH: closest approach {:.3} Δx, front x* {front:.4} at t* 0.769", closest / dx);
-    assert!(closest > 0.1 * dx, "a particle came within {:.3} Δx of a wall face", closest / dx);
+    eprintln!(
+        "plain δ-SPH: closest approach {:.3} Δx, front x* {front:.4} at t* 0.769",
+        closest / dx
+    );
+    assert!(
+        closest > 0.1 * dx,
+        "a particle came within {:.3} Δx of a wall face",
+        closest / dx
+    );
     assert!(((front - 1.252) / 1.252).abs() < 0.08, "front x* = {front}");
 }
 
@@ -287,11 +366,11 @@ fn a_splash_above_the_walls_is_not_a_blow_up_but_a_particle_through_one_is() {
     assert!(check(&s));
     let x0 = s.parts.x[0];
     for (at, ok) in [
-        ((0.3, 0.7), true),    // above the tank, inside the open top's span
-        ((-0.1, 0.7), true),   // above the top of the left wall
-        ((-0.1, 0.2), false),  // through the left wall
-        ((0.3, -0.1), false),  // through the floor
-        ((0.3, 1.3), false),   // more than the domain's size above it
+        ((0.3, 0.7), true),   // above the tank, inside the open top's span
+        ((-0.1, 0.7), true),  // above the top of the left wall
+        ((-0.1, 0.2), false), // through the left wall
+        ((0.3, -0.1), false), // through the floor
+        ((0.3, 1.3), false),  // more than the domain's size above it
     ] {
         s.parts.x[0] = deltafish::V2::new(at.0, at.1);
         assert_eq!(check(&s), ok, "particle at {at:?}");
@@ -319,7 +398,11 @@ fn ringing_box_energy(layer: f64) -> (f64, f64) {
     for i in 0..nf {
         s.parts.u[i] = deltafish::V2::new(0.0, 0.1);
     }
-    let ke = |s: &deltafish::scheme::Solver| (0..nf).map(|i| 0.5 * s.parts.m[i] * s.parts.u[i].norm_squared()).sum::<f64>();
+    let ke = |s: &deltafish::scheme::Solver| {
+        (0..nf)
+            .map(|i| 0.5 * s.parts.m[i] * s.parts.u[i].norm_squared())
+            .sum::<f64>()
+    };
     let e0 = ke(&s);
     while s.t < 0.5 - 1e-9 {
         deltafish::integrator::step(&mut s, 0.5).unwrap();
@@ -335,7 +418,10 @@ fn an_absorbing_layer_takes_the_sound_out_of_a_closed_tank() {
     // viscosity); with a 0.1 m layer, 0.004 %.
     let (bare, e0) = ringing_box_energy(0.0);
     let (damped, _) = ringing_box_energy(0.1);
-    eprintln!("kinetic energy after 0.5 s: {:.3e} (no layer), {:.3e} (0.1 m layer) of {e0:.3e} J/m", bare, damped);
+    eprintln!(
+        "kinetic energy after 0.5 s: {:.3e} (no layer), {:.3e} (0.1 m layer) of {e0:.3e} J/m",
+        bare, damped
+    );
     assert!(bare > 0.05 * e0, "the bare box rings: {bare} of {e0}");
     assert!(damped < 1e-3 * e0, "the layer absorbs: {damped} of {e0}");
 }
@@ -351,7 +437,15 @@ fn a_held_gate_carries_the_columns_hydrostatic_thrust() {
     // 0.02 s (the start's sound rings ±1 %), mean −0.5 %; tolerance 2 %. The column stays put.
     let gate = r#"bodies=[{name="gate",shape="plate",length=0.4146,thickness=0.0146,head=[0.1533,0.40],heading=90.0,condition="free_slip",thin_body_cut=false,pressure_reference="none"}]"#;
     let case = load("cases/dam_break_column.toml", &["time.t_end=0.02", gate]);
-    let s = run::run(&case, &Options { out_dir: None, progress: false, max_steps: None }).unwrap();
+    let s = run::run(
+        &case,
+        &Options {
+            out_dir: None,
+            progress: false,
+            max_steps: None,
+        },
+    )
+    .unwrap();
     assert_eq!(s.ending, run::Ending::Completed);
     let col = |n: &str| s.columns.iter().position(|c| c.name == n).unwrap();
     let (kf, kx) = (col("body.gate.fx"), col("front_x"));

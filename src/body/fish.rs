@@ -28,7 +28,13 @@ pub struct Undulation {
 impl Undulation {
     /// The paper's values for a body of length L (model.md).
     pub fn sun2018(length: f64) -> Self {
-        Undulation { length, period: 0.278, wavelength: 1.04 * length, h_max: 0.083 * length, t0: 0.278 }
+        Undulation {
+            length,
+            period: 0.278,
+            wavelength: 1.04 * length,
+            h_max: 0.083 * length,
+            t0: 0.278,
+        }
     }
 
     /// a1(x) and da1/dx.
@@ -50,7 +56,11 @@ impl Undulation {
             (0.0, 0.0, 0.0)
         } else if t <= t0 {
             let w = 2.0 * PI / t0;
-            (t / t0 - (w * t).sin() / (2.0 * PI), (1.0 - (w * t).cos()) / t0, w * (w * t).sin() / t0)
+            (
+                t / t0 - (w * t).sin() / (2.0 * PI),
+                (1.0 - (w * t).cos()) / t0,
+                w * (w * t).sin() / t0,
+            )
         } else {
             (1.0, 0.0, 0.0)
         }

@@ -226,7 +226,9 @@ impl Body {
                 // From the thickest section aft, the first x where 2 y_t < 2h.
                 let m = 2000;
                 let xs = |k: usize| l * k as f64 / m as f64;
-                let k_max = (0..=m).max_by(|&a, &b| half(xs(a)).total_cmp(&half(xs(b)))).unwrap_or(0);
+                let k_max = (0..=m)
+                    .max_by(|&a, &b| half(xs(a)).total_cmp(&half(xs(b))))
+                    .unwrap_or(0);
                 let k_max = if naca.is_none() { 0 } else { k_max };
                 (k_max..=m).map(xs).find(|&x| 2.0 * half(x) < support).unwrap_or(l)
             }
@@ -237,7 +239,11 @@ impl Body {
         // kernel), and seen only by the fluid on that side: each side keeps a full kernel
         // support and the pressure jump across the body.
         let layers = (support / dx - 1e-9).ceil().max(1.0) as usize;
-        let x_cut_end = if x_cut < l { c.thin_body_cut_to.map_or(l, |f| f * l) } else { l };
+        let x_cut_end = if x_cut < l {
+            c.thin_body_cut_to.map_or(l, |f| f * l)
+        } else {
+            l
+        };
         let mut mat = Vec::with_capacity(pts.len());
         let mut side = Vec::with_capacity(pts.len());
         for &(s, n) in &pts {
@@ -288,7 +294,11 @@ impl Body {
             rot: (c.heading.to_radians() + PI).sin_cos(),
             omega: 0.0,
             alpha: 0.0,
-            free: [c.free.contains(&Dof::X), c.free.contains(&Dof::Y), c.free.contains(&Dof::Yaw)],
+            free: [
+                c.free.contains(&Dof::X),
+                c.free.contains(&Dof::Y),
+                c.free.contains(&Dof::Yaw),
+            ],
             rc: x0,
             vc: V2::zeros(),
             ac: V2::zeros(),
@@ -336,7 +346,11 @@ impl Body {
         let (r, ri, rd) = ramp(t, self.ramp);
         for k in 0..2 {
             if !self.free[k] {
-                let (x, v, a) = if self.free[2] { (&mut self.rc, &mut self.vc, &mut self.ac) } else { (&mut self.x, &mut self.v, &mut self.a) };
+                let (x, v, a) = if self.free[2] {
+                    (&mut self.rc, &mut self.vc, &mut self.ac)
+                } else {
+                    (&mut self.x, &mut self.v, &mut self.a)
+                };
                 let start = if self.free[2] { self.rc0[k] } else { self.x0[k] };
                 x[k] = start + self.velocity[k] * ri;
                 v[k] = self.velocity[k] * r;
@@ -352,7 +366,11 @@ impl Body {
     /// The integrated rigid state: generalised positions, velocities and accelerations of
     /// [x, y, φ] — the head's x, y with yaw held, the centroid's with yaw free.
     pub fn dofs(&self) -> ([f64; 3], [f64; 3], [f64; 3]) {
-        let (x, v, a) = if self.free[2] { (self.rc, self.vc, self.ac) } else { (self.x, self.v, self.a) };
+        let (x, v, a) = if self.free[2] {
+            (self.rc, self.vc, self.ac)
+        } else {
+            (self.x, self.v, self.a)
+        };
         ([x.x, x.y, self.phi], [v.x, v.y, self.omega], [a.x, a.y, self.alpha])
     }
 
@@ -436,7 +454,11 @@ impl Body {
     fn accelerate_implicit(&mut self, g: V2) -> bool {
         let (_, _, ap) = self.dofs();
         let yaw = self.free[2];
-        let q2 = if yaw { V2::zeros() } else { self.to_lab_vec(self.inertia.qc[2]) };
+        let q2 = if yaw {
+            V2::zeros()
+        } else {
+            self.to_lab_vec(self.inertia.qc[2])
+        };
         let i = self.inertia;
         let m = [self.mass, self.mass, i.ic];
         let rhs0 = [
@@ -518,7 +540,12 @@ impl Body {
             ic_dot += 2.0 * m * d.dot(&d1);
             h_def_dot += m * (d.x * d2.y - d.y * d2.x);
         }
-        Inertia { qc, ic, ic_dot, h_def_dot }
+        Inertia {
+            qc,
+            ic,
+            ic_dot,
+            h_def_dot,
+        }
     }
 
     /// Angular momentum about the centroid of the body's mass points at time t (N m s/m),

@@ -26,7 +26,11 @@ pub struct Naca {
 
 impl Naca {
     pub fn naca0012(chord: f64, edge: TrailingEdge) -> Self {
-        Naca { chord, thickness: 0.12, edge }
+        Naca {
+            chord,
+            thickness: 0.12,
+            edge,
+        }
     }
 
     /// Half-thickness y_t (m) at x (m) from the leading edge, 0 outside [0, c].
@@ -40,7 +44,10 @@ impl Naca {
             TrailingEdge::Open => -0.1015,
             TrailingEdge::Closed => -0.1036,
         };
-        (5.0 * self.thickness * c * (0.2969 * s.sqrt() - 0.1260 * s - 0.3516 * s * s + 0.2843 * s * s * s + a4 * s * s * s * s)).max(0.0)
+        (5.0 * self.thickness
+            * c
+            * (0.2969 * s.sqrt() - 0.1260 * s - 0.3516 * s * s + 0.2843 * s * s * s + a4 * s * s * s * s))
+            .max(0.0)
     }
 
     /// Whether the body-frame point (x, y) lies inside the section.

@@ -108,7 +108,10 @@ pub fn fill<const S: usize, const V: usize>(
     // Every index of `run` is below its particle count (`Nbrs` is made only by the neighbour
     // lists); with every column that long, the reads below need no bounds checks.
     assert!(run.particles() == n && run.list().len() <= CAP);
-    assert!(scal.iter().all(|c| c.len() == n) && vecs.iter().all(|c| c.len() == n), "gathered columns must have one entry per particle");
+    assert!(
+        scal.iter().all(|c| c.len() == n) && vecs.iter().all(|c| c.len() == n),
+        "gathered columns must have one entry per particle"
+    );
     // One loop per combination of the per-particle switches, so none is tested per pair.
     match (run.wrap, ctx.cut.is_some()) {
         (false, false) => fill_run::<S, V, false, false>(ctx, i, run.list(), nf, ghosts, scal, vecs, blk, on_ghost),

@@ -95,4 +95,3 @@ pub fn gradient_over(ctx: &PairCtx, vol: &[f64], f: &[f64], l_i: &M2, i: usize, 
     });
     l_i * g
 }
-

@@ -112,7 +112,11 @@ impl Sun2017 {
     pub fn pair(&self, w_ij: f64, grad_w: V2, m_j: f64, rho_i: f64, rho_j: f64) -> V2 {
         let ratio = w_ij / self.w_dx;
         // n = 4 (the default) by two squarings: the bits of powi(4), without its library call.
-        let pw = if self.n == 4 { (ratio * ratio) * (ratio * ratio) } else { ratio.powi(self.n) };
+        let pw = if self.n == 4 {
+            (ratio * ratio) * (ratio * ratio)
+        } else {
+            ratio.powi(self.n)
+        };
         grad_w * ((1.0 + self.r * pw) * m_j / (rho_i + rho_j))
     }
 }
