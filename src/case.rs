@@ -981,31 +981,31 @@ impl Case {
         nonneg("discretisation.skin", self.discretisation.skin, "fraction of h")?;
         let size = [d.max[0] - d.min[0], d.max[1] - d.min[1]];
         let support = 2.0 * self.discretisation.h_over_dx * dx;
-        for k in 0..2 {
-            if size[k] / dx < 2.0 {
+        for (extent, periodic) in size.into_iter().zip(d.periodic) {
+            if extent / dx < 2.0 {
                 return Err(err(
                     "discretisation.dx",
                     dx,
-                    &format!("must be at most half the domain's extent ({} m)", size[k]),
+                    &format!("must be at most half the domain's extent ({} m)", extent),
                 ));
             }
-            if d.periodic[k] {
-                let n = size[k] / dx;
+            if periodic {
+                let n = extent / dx;
                 if (n - n.round()).abs() > 1e-6 * n {
                     return Err(err(
                         "discretisation.dx",
                         dx,
                         &format!(
                             "must divide the periodic extent {} m into a whole number of spacings",
-                            size[k]
+                            extent
                         ),
                     ));
                 }
-                if size[k] < 2.0 * support {
+                if extent < 2.0 * support {
                     return Err(err(
                         "discretisation.dx",
                         dx,
-                        &format!("too coarse: the periodic extent {} m must be at least twice the kernel support 2h = {support} m", size[k]),
+                        &format!("too coarse: the periodic extent {} m must be at least twice the kernel support 2h = {support} m", extent),
                     ));
                 }
             }

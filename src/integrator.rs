@@ -40,6 +40,7 @@ pub fn max_speed(u: &[V2]) -> f64 {
 
 /// Advance one time step, never past `t_stop` (an output time). Returns Err on a blow-up, with
 /// the state left as it was at the end of the failed step.
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // a NaN Δt must take the blow-up branch
 pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
     s.ensure_sorted_neighbours();
     let nf = s.parts.n_fluid;
@@ -168,8 +169,8 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
         }
     }
     let dom = s.domain;
-    for i in 0..nf {
-        s.parts.x[i] = dom.wrap(acc_x[i]);
+    for (x, &xa) in s.parts.x[..nf].iter_mut().zip(&acc_x) {
+        *x = dom.wrap(xa);
     }
     s.parts.u[..nf].copy_from_slice(&acc_u);
     s.parts.rho[..nf].copy_from_slice(&acc_r);

@@ -272,6 +272,7 @@ impl NeighbourList {
 
     /// Build the lists again in place, reusing their memory (the same lists `build` gives;
     /// `builds` counts up).
+    #[allow(clippy::needless_range_loop)] // i is the particle's index, not only into x
     pub fn rebuild(
         &mut self,
         x: &[V2],

@@ -101,7 +101,7 @@ pub fn derived(case: &Case) -> serde_json::Value {
             })
         })
         .collect();
-    let g = (p.gravity.norm() > 0.0).then(|| p.gravity.norm()).unwrap_or(0.0);
+    let g = p.gravity.norm();
     let tank = closed_tank(case, &p).map(|size| {
         let mut modes = tank_modes(size, p.eos.c0, [6, 6]);
         modes.truncate(6);
@@ -232,6 +232,7 @@ pub fn run(case: &Case, opts: &Options) -> std::io::Result<Summary> {
 
 /// Colour ranges from the first frame, with floors for a fluid at rest (ρ0 U_ref² for p,
 /// U_ref/L_ref for ω, U_ref/(5Δx) with bodies) so colours mean something from the start.
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // a NaN range must take the fallback
 fn run_info(case: &Case, s: &Solver, first: &crate::frame::Frame) -> RunInfo {
     let f = &first.fluid;
     let (mut p0, mut p1) = f

@@ -906,6 +906,7 @@ impl Solver {
 
     /// The right-hand side at the particles' current state: fills `drho`, `du` of the fluid.
     /// Returns the largest |du/dt| (m/s²) and the fluid particle that has it.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // a NaN acceleration must be the one reported
     pub fn rhs(&mut self) -> (f64, usize) {
         self.ensure_neighbours();
         self.update_pressure_and_ghosts();

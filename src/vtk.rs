@@ -22,7 +22,7 @@ pub struct VtkWriter {
 }
 
 fn b64<T: Copy>(values: &[T], to_le: impl Fn(T, &mut Vec<u8>)) -> String {
-    let mut bytes = Vec::with_capacity(4 + values.len() * std::mem::size_of::<T>());
+    let mut bytes = Vec::with_capacity(4 + std::mem::size_of_val(values));
     bytes.extend_from_slice(&0u32.to_le_bytes());
     for &v in values {
         to_le(v, &mut bytes);

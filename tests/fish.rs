@@ -159,9 +159,9 @@ fn plate_run(cut: bool) -> (f64, f64, usize) {
     let nf = s.parts.n_fluid;
     let p_left = 2000.0;
     let left: Vec<bool> = (0..nf).map(|i| s.parts.x[i].x < 0.2).collect();
-    for i in 0..nf {
-        if left[i] {
-            s.parts.rho[i] = s.params.eos.density(p_left);
+    for (rho, &l) in s.parts.rho.iter_mut().zip(&left) {
+        if l {
+            *rho = s.params.eos.density(p_left);
         }
     }
     let by_id: Vec<bool> = {

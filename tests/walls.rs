@@ -202,8 +202,8 @@ fn dam_break_wall_pressure_against_de_courcy_2024() {
     // there reaches 0.09 H up, where the pressure falls), 0.08 at P1. P1 stays below Buchner's
     // plateau (0.54) to 5.5 in this run (0.07 at 2.8, 0.25 at 3.4, asserted below those two): the
     // issue's first peak (0.69 at 2.77) is not there (README).
-    let (g, h) = (9.81, 0.6);
-    let ts = (g / h as f64).sqrt();
+    let (g, h) = (9.81f64, 0.6);
+    let ts = (g / h).sqrt();
     let case = load("cases/dam_break.toml", &["time.t_end=1.385"]);
     let s = run::run(
         &case,

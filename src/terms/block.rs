@@ -125,7 +125,7 @@ pub fn fill<const S: usize, const V: usize>(
 /// The loop of `fill` for one combination of periodic images (`WRAP`) and a thin-body cut
 /// (`CUT`). Callers guarantee every index of `run` is below the length of `ctx.x` and of every
 /// column.
-#[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)] // c indexes two arrays
 #[inline(always)]
 fn fill_run<const S: usize, const V: usize, const WRAP: bool, const CUT: bool>(
     ctx: &PairCtx,
