@@ -25,7 +25,7 @@ pub fn taylor_green_case(n: usize, base: &Case) -> Case {
 
 /// Time `steps` steps after `warmup` steps on the current rayon pool.
 pub fn measure(case: &Case, warmup: u64, steps: u64) -> BenchResult {
-    let mut s = crate::run::build(case);
+    let mut s = crate::setup::build(case);
     for _ in 0..warmup {
         integrator::step(&mut s, f64::INFINITY).expect("bench case blew up");
     }
@@ -57,8 +57,9 @@ pub struct LoggingCost {
     pub bytes_per_particle_frame: f64,
 }
 
+#[cfg(feature = "rerun")]
 pub fn logging_cost(case: &Case, steps: u64) -> LoggingCost {
-    use crate::frame::Sink;
+    use crate::output::Sink;
     use crate::run::{run_with, Options};
     let opts = Options {
         out_dir: None,
@@ -71,7 +72,7 @@ pub fn logging_cost(case: &Case, steps: u64) -> LoggingCost {
     let path = std::env::temp_dir().join(format!("deltafish-bench-{}.rrd", std::process::id()));
     let t0 = Instant::now();
     {
-        let sink = crate::viewer::RerunSink::new(Some(&path), None).expect("recording");
+        let sink = crate::output::rerun::RerunSink::new(Some(&path), None).expect("recording");
         let mut sinks: Vec<Box<dyn Sink>> = vec![Box::new(sink)];
         run_with(case, &opts, &mut sinks).expect("recorded run");
     }

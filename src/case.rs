@@ -174,19 +174,19 @@ pub struct BodyCfg {
     pub thin_body_cut: bool,
     /// Where the cut starts, as a fraction of L from the head (–); default (absent) automatic:
     /// the thickest section, or aft of it the first where the body is thinner than the kernel
-    /// support 2h. The rigid towed foil's pressure force moves with it (README "Where the cut
-    /// starts"): a knob for that study, not a tuning parameter.
+    /// support 2h. The rigid towed foil's pressure force moves with it (docs/validation/fish.md,
+    /// "Tried"): a knob for that study, not a tuning parameter.
     #[serde(default)]
     pub thin_body_cut_from: Option<f64>,
     /// Where the cut ends, as a fraction of L from the head (–); default 1 (the tail). Aft of it
     /// the body is one fill seen from both sides, so the pressure jump the cut carries falls to
     /// zero over the last (1 − this) L: tried as a numerical Kutta condition at the trailing edge
-    /// and measured worse (at 0.9: more drag, the same sound-speed dependence; README "Where the
-    /// sound speed enters"). A knob for that study, not a tuning parameter.
+    /// and measured worse (at 0.9: more drag, the same sound-speed dependence; docs/validation/fish.md,
+    /// "Tried"). A knob for that study, not a tuning parameter.
     #[serde(default)]
     pub thin_body_cut_to: Option<f64>,
     /// What fluid behind the tail (x > L in the body frame) sees of the cut part's per-side
-    /// ghosts: `hidden` (default) or `own_side` (`TailGhosts`; README "Behind the tail").
+    /// ghosts: `hidden` (default) or `own_side` (`TailGhosts`; docs/validation/fish.md, "Tried").
     #[serde(default = "d_tail_ghosts")]
     pub tail_ghosts: TailGhosts,
     /// How the free degrees of freedom see the part of the ghosts' extrapolated pressure that
@@ -194,7 +194,7 @@ pub struct BodyCfg {
     /// with it (F = F0 + K (a − a_placed), K = ∂[F, T]/∂[a, α] summed over the body's ghost–fluid
     /// pairs), `explicit` takes it from the acceleration the ghosts were placed with (the stage
     /// before). Default: `implicit` when `y` or `yaw` is free (the light foil's heave and yaw,
-    /// where the explicit loop runs away at L/Δx = 20: README "Recoil"), else `explicit`.
+    /// where the explicit loop runs away at L/Δx = 20: docs/model.md, "Fluid–body coupling"), else `explicit`.
     #[serde(default)]
     pub coupling: Option<Coupling>,
     /// Which pressure the body's force (eq. 20) is summed over: `ambient` (default) or `none`
@@ -408,8 +408,8 @@ pub struct DomainCfg {
     /// (none). In it the fluid's velocity and its density's departure from the fluid's mean
     /// density are damped at a rate σ = σ_max ξ², ξ the depth into the layer over its thickness,
     /// σ_max = 3.45 c0/thickness: a sound wave crossing the layer and back loses 90 % of its
-    /// amplitude, so a closed tank's acoustic modes are absorbed instead of ringing (README
-    /// "The tank rings"). Only for a fluid without gravity (the mean density is its reference).
+    /// amplitude, so a closed tank's acoustic modes are absorbed instead of ringing (docs/model.md,
+    /// "Absorbing layer"). Only for a fluid without gravity (the mean density is its reference).
     #[serde(default)]
     pub absorbing_layer: f64,
 }
@@ -442,7 +442,7 @@ pub struct FluidCfg {
     /// default 0. Only in closed tanks (a free surface's p = 0 would be wrong); every pressure
     /// the run writes then includes it. A study knob: a uniform p_b exerts no force in the
     /// continuum, so what it changes is the discretisation's error at the absolute pressure
-    /// (README "What the sound-speed dependence is not").
+    /// (docs/validation/fish.md, "Tried").
     #[serde(default)]
     pub background_pressure: f64,
 }
@@ -468,14 +468,14 @@ pub struct Discretisation {
     #[serde(default = "d_h_over_dx")]
     pub h_over_dx: f64,
     /// Verlet skin added to the search radius, as a fraction of h (–), default 0.02 (fastest of
-    /// 0, 0.01, 0.02, 0.05, 0.1, 0.15 in `deltafish bench`, README: Speed).
+    /// 0, 0.01, 0.02, 0.05, 0.1, 0.15 in `deltafish bench`, docs/performance.md).
     #[serde(default = "d_skin")]
     pub skin: f64,
     /// Fluid particles of the initial lattice closer than this to a body's outline are removed
     /// (× Δx, –), default 0: only those inside the outline go. The first fluid layer then lies
     /// on average Δx/2 off the outline, where the body's ghosts (Δx/2 inside it) expect it;
     /// clearing Δx/2 (the earlier rule) left it at ≈ Δx and a still foil felt 7 % (L/Δx = 50) to
-    /// 14 % (25) too much buoyancy (README, "The fish").
+    /// 14 % (25) too much buoyancy (docs/validation/walls.md, "Tried").
     #[serde(default)]
     pub body_clearance: f64,
 }
@@ -533,8 +533,8 @@ pub struct SchemeCfg {
 /// The sum form −(p_j + p_i) is exact for a uniform pressure only where a particle's support is
 /// regular: Σ_j ∇W_ij V_j = 0. Round a body (fluid on a Cartesian lattice against ghosts on a
 /// body-fitted one; holes in the support behind a cut tail) it is not, and the error is the
-/// absolute pressure times that irregularity (README "What the sound-speed dependence is
-/// not").
+/// absolute pressure times that irregularity (docs/validation/fish.md,
+/// "Tried").
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum NearBodyForm {
@@ -563,8 +563,8 @@ pub enum TensileSwitch {
     /// The difference form for particles classed interior in tension (the default).
     Interior,
     /// The sum form −(p_j + p_i) everywhere: a study knob, to see what the switch does where a
-    /// flow is in deep tension (the fish's tail tip, README "What the sound-speed dependence is
-    /// not"); shifting is then the only guard against the tensile instability.
+    /// flow is in deep tension (the fish's tail tip, docs/validation/fish.md,
+    /// "Tried"); shifting is then the only guard against the tensile instability.
     Off,
 }
 
@@ -611,7 +611,7 @@ pub enum Integrator {
 }
 
 impl Integrator {
-    /// Default acoustic CFL number (Δt = CFL h/(c0 + U_max)); see README for how it was found.
+    /// Default acoustic CFL number (Δt = CFL h/(c0 + U_max)); how they were found: docs/validation/taylor_green.md.
     pub fn default_cfl(self) -> f64 {
         match self {
             Integrator::Rk4 => 1.0,

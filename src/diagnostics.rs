@@ -70,7 +70,38 @@ pub fn columns_of(case: &Case) -> Vec<Column> {
     c
 }
 
-/// The columns of one body, `body.<name>.<quantity>` (README lists them): the head's position
+/// The columns of bodies.csv, one row per step: `t`, `step`, `dt`, then every body's.
+pub fn step_columns(case: &Case) -> Vec<Column> {
+    let mut c = vec![
+        Column {
+            name: "t".into(),
+            unit: "s",
+        },
+        Column {
+            name: "step".into(),
+            unit: "-",
+        },
+        Column {
+            name: "dt".into(),
+            unit: "s",
+        },
+    ];
+    for b in &case.bodies {
+        c.extend(body_columns(&b.name));
+    }
+    c
+}
+
+/// The row of bodies.csv after a step, in the order of `step_columns`.
+pub fn step_row(s: &Solver) -> Vec<f64> {
+    let mut row = vec![s.t, s.step as f64, s.dt];
+    for b in &s.bodies {
+        row.extend(body_values(b));
+    }
+    row
+}
+
+/// The columns of one body, `body.<name>.<quantity>` (docs/outputs.md lists them): the head's position
 /// and velocity, heading and its rate, the fluid's force (total, and x split into pressure and
 /// viscous parts), torque about the centroid, and the power the body spends on the fluid.
 pub fn body_columns(name: &str) -> Vec<Column> {
@@ -172,7 +203,7 @@ pub fn kinetic_energy(s: &Solver) -> f64 {
     (0..nf).map(|i| 0.5 * s.parts.m[i] * s.parts.u[i].norm_squared()).sum()
 }
 
-/// Taylor–Green errors as PySPH reports them (reference-data.md): (linf, l1, p_l1).
+/// Taylor–Green errors as PySPH reports them (docs/outputs.md): (linf, l1, p_l1).
 pub fn taylor_green_errors(s: &Solver, tg: &TaylorGreen) -> (f64, f64, f64) {
     let nf = s.parts.n_fluid;
     let t = s.t;
@@ -258,7 +289,7 @@ mod tests {
             case.diagnostics.probes[2].points(),
             vec![[0.0, 0.1 + 0.2 / 6.0], [0.0, 0.2], [0.0, 0.3 - 0.2 / 6.0]]
         );
-        let s = crate::run::build(&case);
+        let s = crate::setup::build(&case);
         let x = Extras::of(&case, 0.0);
         let cols = columns_of(&case);
         let row = sample_all(&s, &x);

@@ -1,6 +1,6 @@
 //! The computational domain: a box, periodic or not along each axis.
 //!
-//! Periodic wrap is x − L (model.md, Taylor–Green section: the seed report's "π − x" is a
+//! Periodic wrap is x − L (model.md, Taylor–Green section: the study plan's "π − x" is a
 //! reflection, not a wrap); distances use the minimum image.
 
 use crate::V2;

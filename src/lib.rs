@@ -1,28 +1,29 @@
 //! deltafish: a self-propelled swimming fish computed with δ+-SPH (Sun, Colagrossi & Zhang
 //! 2018, TAML 8:115), watched live in the Rerun viewer.
 //!
-//! The model is `shared/spec/model.md`; each term lives in [`terms`], [`scheme`] orders them,
-//! [`integrator`] steps them, [`run`] drives a case and feeds the sinks.
+//! The model is `docs/model.md`, whose equation numbers the code cites ("model.md eq. 10");
+//! each term lives in [`terms`], [`scheme`] orders them, [`integrator`] steps them, [`run`]
+//! drives a case and feeds the sinks ([`output::Sink`]). The map of the code is
+//! `docs/architecture.md`.
 
 pub mod bench;
 pub mod body;
 pub mod case;
 pub mod check;
-pub mod checkpoint;
 pub mod diagnostics;
 pub mod domain;
 pub mod exact;
+pub mod explain;
 pub mod integrator;
 pub mod kernel;
 pub mod neighbours;
+pub mod output;
 pub mod particles;
 pub mod run;
 pub mod scheme;
-pub mod series;
 pub mod setup;
 pub mod terms;
 pub mod timestep;
-pub mod vtk;
 
 /// 2-D vector (m, m/s, …).
 pub type V2 = nalgebra::Vector2<f64>;
@@ -31,6 +32,3 @@ pub type M2 = nalgebra::Matrix2<f64>;
 
 /// The crate version, written into run records.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
-pub mod frame;
-pub mod recording;
-pub mod viewer;

@@ -2,7 +2,7 @@
 
 use clap::{Parser, Subcommand};
 use deltafish::case::{Case, LoadError};
-use deltafish::frame::Sink;
+use deltafish::output::Sink;
 use deltafish::run::{self, Ending, Options};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -125,17 +125,31 @@ fn out_dir(case: &Case, out: Option<PathBuf>) -> PathBuf {
     out.unwrap_or_else(|| PathBuf::from("out").join(&case.name))
 }
 
-/// Which sinks a run feeds.
-#[derive(Default)]
-struct Viewing {
-    headless: bool,
-    spawn: bool,
-    connect: Option<String>,
-    save: Option<PathBuf>,
+/// Without the `rerun` feature: the viewer flags are refused (exit 2) before anything is written;
+/// with none of them a run writes its series only.
+#[cfg(not(feature = "rerun"))]
+fn sinks(v: &ViewArgs, _dir: &std::path::Path, _from_step: u64) -> Result<Vec<Box<dyn Sink>>, ExitCode> {
+    if !v.headless {
+        eprintln!("note: built without the `rerun` feature: no viewer and no recording, series only");
+    }
+    Ok(vec![])
 }
 
-fn sinks(v: &Viewing, dir: &std::path::Path, from_step: u64) -> Result<Vec<Box<dyn Sink>>, ExitCode> {
-    use deltafish::viewer::{self, Live, RerunSink};
+/// Refuse `--spawn`, `--connect` and `--save` in a build without Rerun.
+fn check_viewer_flags(v: &ViewArgs) -> Result<(), ExitCode> {
+    if cfg!(feature = "rerun") || !(v.spawn || v.connect.is_some() || v.save.is_some()) {
+        return Ok(());
+    }
+    eprintln!(
+        "error: --spawn, --connect and --save need the Rerun viewer, and this deltafish was built without \
+         the `rerun` feature (cargo build --no-default-features); build it with the default features"
+    );
+    Err(ExitCode::from(2))
+}
+
+#[cfg(feature = "rerun")]
+fn sinks(v: &ViewArgs, dir: &std::path::Path, from_step: u64) -> Result<Vec<Box<dyn Sink>>, ExitCode> {
+    use deltafish::output::rerun::{self as viewer, Live, RerunSink};
     if v.headless {
         return Ok(vec![]);
     }
@@ -185,16 +199,17 @@ fn sinks(v: &Viewing, dir: &std::path::Path, from_step: u64) -> Result<Vec<Box<d
     Ok(vec![Box::new(sink)])
 }
 
-fn run_case(case: &Case, dir: PathBuf, viewing: &Viewing) -> Result<run::Summary, ExitCode> {
+fn run_case(case: &Case, dir: PathBuf, viewing: &ViewArgs) -> Result<run::Summary, ExitCode> {
     run_case_from(case, dir, viewing, None)
 }
 
 fn run_case_from(
     case: &Case,
     dir: PathBuf,
-    viewing: &Viewing,
-    resume: Option<(deltafish::scheme::Solver, deltafish::checkpoint::LoopState)>,
+    viewing: &ViewArgs,
+    resume: Option<(deltafish::scheme::Solver, deltafish::output::checkpoint::LoopState)>,
 ) -> Result<run::Summary, ExitCode> {
+    check_viewer_flags(viewing)?;
     ctrlc::set_handler(|| run::INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst)).ok();
     let opts = Options {
         out_dir: Some(dir.clone()),
@@ -269,6 +284,64 @@ fn print_tank_modes(t: &serde_json::Value) {
     }
 }
 
+/// `deltafish inspect`: decode a recording and list what it holds.
+#[cfg(feature = "rerun")]
+fn inspect(file: &std::path::Path) -> ExitCode {
+    match deltafish::output::rerun::read::read(file) {
+        Ok(d) => {
+            println!(
+                "{}: {} data chunks, {} blueprint chunks, timelines {:?}",
+                file.display(),
+                d.chunks.len(),
+                d.blueprint_chunks,
+                d.timelines()
+            );
+            for (e, (arch, steps, st)) in d.summary() {
+                let arch: Vec<_> = arch
+                    .into_iter()
+                    .map(|a| a.trim_start_matches("rerun.archetypes.").to_string())
+                    .collect();
+                println!(
+                    "  {e:<28} {:<40} {}",
+                    arch.join(", "),
+                    match (st, steps) {
+                        (true, 0) => "static".to_string(),
+                        (true, n) => format!("static + {n} frames"),
+                        (false, n) => format!("{n} frames"),
+                    }
+                );
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+#[cfg(not(feature = "rerun"))]
+fn inspect(_file: &std::path::Path) -> ExitCode {
+    eprintln!("error: inspect reads Rerun recordings, and this deltafish was built without the `rerun` feature");
+    ExitCode::from(2)
+}
+
+/// `deltafish bench --logging`: the recording's cost against headless.
+#[cfg(feature = "rerun")]
+fn logging_cost(case: &Case, steps: u64) -> ExitCode {
+    let r = deltafish::bench::logging_cost(case, steps);
+    println!("{}", serde_json::to_string_pretty(&r).unwrap());
+    ExitCode::SUCCESS
+}
+
+#[cfg(not(feature = "rerun"))]
+fn logging_cost(_case: &Case, _steps: u64) -> ExitCode {
+    eprintln!(
+        "error: bench --logging measures the Rerun recording, and this deltafish was built without the `rerun` feature"
+    );
+    ExitCode::from(2)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.cmd {
@@ -277,7 +350,7 @@ fn main() -> ExitCode {
                 Ok(c) => c,
                 Err(e) => return e,
             };
-            let d = run::derived(&case);
+            let d = deltafish::explain::derived(&case);
             println!("case {}", case.name);
             for (k, v) in d.as_object().unwrap() {
                 if k != "tank_acoustic_modes" {
@@ -287,37 +360,7 @@ fn main() -> ExitCode {
             print_tank_modes(&d["tank_acoustic_modes"]);
             ExitCode::SUCCESS
         }
-        Cmd::Inspect { file } => match deltafish::recording::read(&file) {
-            Ok(d) => {
-                println!(
-                    "{}: {} data chunks, {} blueprint chunks, timelines {:?}",
-                    file.display(),
-                    d.chunks.len(),
-                    d.blueprint_chunks,
-                    d.timelines()
-                );
-                for (e, (arch, steps, st)) in d.summary() {
-                    let arch: Vec<_> = arch
-                        .into_iter()
-                        .map(|a| a.trim_start_matches("rerun.archetypes.").to_string())
-                        .collect();
-                    println!(
-                        "  {e:<28} {:<40} {}",
-                        arch.join(", "),
-                        match (st, steps) {
-                            (true, 0) => "static".to_string(),
-                            (true, n) => format!("static + {n} frames"),
-                            (false, n) => format!("{n} frames"),
-                        }
-                    );
-                }
-                ExitCode::SUCCESS
-            }
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::from(1)
-            }
-        },
+        Cmd::Inspect { file } => inspect(&file),
         Cmd::Bench {
             sizes,
             threads,
@@ -332,9 +375,7 @@ fn main() -> ExitCode {
             };
             if let Some(n) = logging {
                 let case = deltafish::bench::taylor_green_case(*sizes.iter().max().unwrap_or(&100_000), &base);
-                let r = deltafish::bench::logging_cost(&case, n);
-                println!("{}", serde_json::to_string_pretty(&r).unwrap());
-                return ExitCode::SUCCESS;
+                return logging_cost(&case, n);
             }
             println!(
                 "{:>10} {:>8} {:>6} {:>10} {:>22}",
@@ -358,13 +399,7 @@ fn main() -> ExitCode {
                 Ok(c) => c,
                 Err(e) => return e,
             };
-            let viewing = Viewing {
-                headless: view.headless,
-                spawn: view.spawn,
-                connect: view.connect,
-                save: view.save,
-            };
-            match run_case(&case, out_dir(&case, out), &viewing) {
+            match run_case(&case, out_dir(&case, out), &view) {
                 Ok(s) if matches!(s.ending, Ending::BlowUp(_)) => ExitCode::from(1),
                 Ok(s) if s.ending == Ending::Interrupted => ExitCode::from(130),
                 Ok(_) => ExitCode::SUCCESS,
@@ -388,7 +423,7 @@ fn main() -> ExitCode {
                 },
                 None => None,
             };
-            let (case, solver, lp) = match deltafish::checkpoint::read(&checkpoint, expect.as_ref()) {
+            let (case, solver, lp) = match deltafish::output::checkpoint::read(&checkpoint, expect.as_ref()) {
                 Ok(r) => r,
                 Err(e) => {
                     eprintln!("error: {e}");
@@ -410,13 +445,7 @@ fn main() -> ExitCode {
                 solver.step,
                 dir.display()
             );
-            let viewing = Viewing {
-                headless: view.headless,
-                spawn: view.spawn,
-                connect: view.connect,
-                save: view.save,
-            };
-            match run_case_from(&case, dir, &viewing, Some((solver, lp))) {
+            match run_case_from(&case, dir, &view, Some((solver, lp))) {
                 Ok(s) if matches!(s.ending, Ending::BlowUp(_)) => ExitCode::from(1),
                 Ok(s) if s.ending == Ending::Interrupted => ExitCode::from(130),
                 Ok(_) => ExitCode::SUCCESS,
@@ -433,11 +462,11 @@ fn main() -> ExitCode {
                 eprintln!("error: case {} declares no [[check]] entries", case.name);
                 return ExitCode::from(2);
             }
-            let viewing = Viewing {
+            let headless = ViewArgs {
                 headless: true,
                 ..Default::default()
             };
-            let summary = match run_case(&case, out_dir(&case, out), &viewing) {
+            let summary = match run_case(&case, out_dir(&case, out), &headless) {
                 Ok(s) => s,
                 Err(e) => return e,
             };

@@ -6,7 +6,7 @@
 //! of positions. Lists are kept while no particle has moved more than half the skin since they
 //! were built. With the default skin of 0.02h that is about one build per integrator stage: the
 //! lists then hold almost only pairs inside the support, which the blocked pair loops
-//! (`terms::block`) gain more from than they lose to the builds (README, Speed).
+//! (`terms::block`) gain more from than they lose to the builds (docs/performance.md).
 //!
 //! Lists are built in fixed chunks of particles and each list is ordered by cell, then by
 //! particle index, so every per-particle sum runs in the same order on any number of threads.

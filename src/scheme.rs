@@ -1133,7 +1133,7 @@ mod tests {
     fn solver(path: &str, sets: &[&str]) -> Solver {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path);
-        crate::run::build(&Case::load(&path, &sets).unwrap())
+        crate::setup::build(&Case::load(&path, &sets).unwrap())
     }
 
     /// Largest |a − b| over all entries, relative to the largest |a|.

@@ -6,7 +6,7 @@ use crate::domain::Domain;
 use crate::exact::TaylorGreen;
 use crate::kernel::WendlandC2;
 use crate::particles::{Kind, Particles};
-use crate::scheme::Params;
+use crate::scheme::{Params, Solver};
 use crate::terms::eos::LinearEos;
 use crate::terms::shifting::Sun2017;
 use crate::V2;
@@ -241,4 +241,10 @@ fn segment_distance(p: V2, a: V2, b: V2) -> f64 {
         0.0
     };
     (p - (a + ab * t)).norm()
+}
+
+/// Build the solver of a case.
+pub fn build(case: &Case) -> Solver {
+    let (parts, bodies) = particles_and_bodies(case);
+    Solver::with_bodies(params(case), domain(case), parts, bodies)
 }

@@ -119,7 +119,7 @@ fn neighbour_search_equals_brute_force_with_periodic_wrap_and_cell_edges() {
 #[test]
 fn renormalisation_is_identity_and_lambda_one_inside_a_full_lattice() {
     let case = tg_case(&["initial.perturb=0"]);
-    let mut s = run::build(&case);
+    let mut s = deltafish::setup::build(&case);
     s.surface(None);
     for i in 0..s.parts.n_fluid {
         // Volumes m/ρ vary by ±0.5 % with the initial Taylor–Green pressure (p/(ρ0 c0²));

@@ -155,7 +155,7 @@ fn load(path: &str, sets: &[&str]) -> Case {
 /// at x = 0.2 m that started on the other.
 fn plate_run(cut: bool) -> (f64, f64, usize) {
     let case = load("cases/plate_channel.toml", &[&format!("bodies[0].thin_body_cut={cut}")]);
-    let mut s = deltafish::run::build(&case);
+    let mut s = deltafish::setup::build(&case);
     let nf = s.parts.n_fluid;
     let p_left = 2000.0;
     let left: Vec<bool> = (0..nf).map(|i| s.parts.x[i].x < 0.2).collect();
@@ -217,7 +217,7 @@ fn a_thin_plate_keeps_a_pressure_difference_and_lets_no_fluid_through() {
 
 /// The Δt-weighted mean of a bodies.csv column over steps ending in (t0, t1].
 fn window_mean(dir: &std::path::Path, column: &str, t0: f64, t1: f64) -> f64 {
-    let (names, rows) = deltafish::series::read(&dir.join("bodies.csv")).unwrap();
+    let (names, rows) = deltafish::output::csv::read(&dir.join("bodies.csv")).unwrap();
     let (idt, ic) = (
         names.iter().position(|n| n == "dt").unwrap(),
         names.iter().position(|n| n == column).unwrap(),
@@ -229,7 +229,7 @@ fn window_mean(dir: &std::path::Path, column: &str, t0: f64, t1: f64) -> f64 {
 
 /// Cycle means of a bodies.csv column over each whole period T of the run.
 fn cycle_means(dir: &std::path::Path, column: &str, period: f64) -> Vec<f64> {
-    let (_, rows) = deltafish::series::read(&dir.join("bodies.csv")).unwrap();
+    let (_, rows) = deltafish::output::csv::read(&dir.join("bodies.csv")).unwrap();
     let n = (rows.last().unwrap()[0] / period + 1e-6) as usize;
     (0..n)
         .map(|k| window_mean(dir, column, k as f64 * period, (k + 1) as f64 * period + 1e-9))
@@ -575,7 +575,7 @@ fn a_fish_free_to_recoil_swims_with_a_bounded_yaw() {
     };
     let s = deltafish::run::run(&case, &opts).unwrap();
     assert_eq!(s.ending, deltafish::run::Ending::Completed);
-    let (h, rows) = deltafish::series::read(&dir.join("bodies.csv")).unwrap();
+    let (h, rows) = deltafish::output::csv::read(&dir.join("bodies.csv")).unwrap();
     let col = |name: &str| h.iter().position(|c| c.starts_with(name)).unwrap();
     let theta = rows.iter().map(|r| r[col("body.fish.theta")].abs()).fold(0.0, f64::max);
     let omega = rows.iter().map(|r| r[col("body.fish.omega")].abs()).fold(0.0, f64::max);
@@ -628,7 +628,7 @@ fn the_implicit_coupling_jacobian_is_the_force_s_derivative() {
         "cases/fish.toml",
         &["discretisation.dx=0.0185", "bodies[0].free=[\"x\", \"y\", \"yaw\"]"],
     );
-    let mut s = deltafish::run::build(&case);
+    let mut s = deltafish::setup::build(&case);
     for _ in 0..20 {
         deltafish::integrator::step(&mut s, case.time.t_end).unwrap();
     }
@@ -700,7 +700,7 @@ fn a_light_fish_free_in_heave_and_yaw_stays_bounded_at_coarse_resolution() {
                 &format!("bodies[0].coupling=\"{coupling}\""),
             ],
         );
-        let mut s = deltafish::run::build(&case);
+        let mut s = deltafish::setup::build(&case);
         let (mut theta, mut omega, mut fy) = (0.0f64, 0.0f64, 0.0f64);
         let mut ok = true;
         while s.t < case.time.t_end - 1e-12 {

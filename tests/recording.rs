@@ -2,19 +2,22 @@
 //! path and timeline of shared/spec/recording.md, every frame, and the solver's positions.
 
 use deltafish::case::Case;
-use deltafish::frame::{Frame, RunInfo, Sink};
+use deltafish::output::frame::{self, Frame};
+use deltafish::output::rerun::RerunSink;
+use deltafish::output::{Sample, Sink};
 use deltafish::run::{self, Options};
-use deltafish::viewer::RerunSink;
 use std::sync::{Arc, Mutex};
 
 /// Keeps the frames the solver produced, to compare with what was decoded.
 struct Keep(Arc<Mutex<Vec<Arc<Frame>>>>);
 impl Sink for Keep {
-    fn start(&mut self, _: &RunInfo) {}
-    fn frame(&mut self, f: &Arc<Frame>) {
-        self.0.lock().unwrap().push(f.clone());
+    fn sample(&mut self, s: &Sample<'_>) -> std::io::Result<()> {
+        self.0
+            .lock()
+            .unwrap()
+            .push(Arc::new(frame::capture(s.solver, s.row.to_vec(), Vec::new())));
+        Ok(())
     }
-    fn finish(&mut self, _: &str) {}
 }
 
 fn tmp(name: &str) -> std::path::PathBuf {
@@ -47,7 +50,7 @@ fn a_recorded_run_decodes_with_every_path_timeline_and_frame() {
     .unwrap();
     drop(sinks);
     assert_eq!(s.rows.len(), 6);
-    let d = deltafish::recording::read(&rrd).unwrap();
+    let d = deltafish::output::rerun::read::read(&rrd).unwrap();
     let paths = d.entity_paths();
     for p in [
         "/case",
@@ -95,7 +98,7 @@ fn a_recorded_run_decodes_with_every_path_timeline_and_frame() {
     assert_eq!(got.len(), f.fluid.positions.len());
     assert_eq!(got, f.fluid.positions);
     // The series on disk has the same rows.
-    let (_, rows) = deltafish::series::read(&dir.join("series.csv")).unwrap();
+    let (_, rows) = deltafish::output::csv::read(&dir.join("series.csv")).unwrap();
     assert_eq!(rows.len(), 6);
 }
 
@@ -114,7 +117,7 @@ fn a_viewer_that_never_answers_does_not_hold_up_the_run() {
     let url = format!("rerun+http://127.0.0.1:{port}/proxy");
     let sets = ["time.t_end=0.2", "output.every=0.002"].map(String::from);
     let case = Case::load(std::path::Path::new("cases/taylor_green.toml"), &sets).unwrap();
-    let sink = RerunSink::new(Some(&rrd), Some(deltafish::viewer::Live::Connect(Some(url)))).unwrap();
+    let sink = RerunSink::new(Some(&rrd), Some(deltafish::output::rerun::Live::Connect(Some(url)))).unwrap();
     let mut sinks: Vec<Box<dyn Sink>> = vec![Box::new(sink)];
     let t0 = std::time::Instant::now();
     let s = run::run_with(
@@ -132,7 +135,7 @@ fn a_viewer_that_never_answers_does_not_hold_up_the_run() {
     assert!(t0.elapsed().as_secs_f64() < 30.0);
     assert_eq!(s.ending, run::Ending::Completed);
     assert_eq!(s.rows.len(), 101);
-    let d = deltafish::recording::read(&rrd).unwrap();
+    let d = deltafish::output::rerun::read::read(&rrd).unwrap();
     assert_eq!(d.steps("/fluid/vorticity").len(), 101);
 }
 
@@ -160,7 +163,7 @@ fn a_fish_recording_holds_its_body_outline_particles_and_plots() {
     )
     .unwrap();
     drop(sinks);
-    let d = deltafish::recording::read(&rrd).unwrap();
+    let d = deltafish::output::rerun::read::read(&rrd).unwrap();
     assert!(d
         .archetypes("/bodies/fish/outline")
         .contains("rerun.archetypes.LineStrips2D"));
@@ -181,7 +184,7 @@ fn a_fish_recording_holds_its_body_outline_particles_and_plots() {
         d.positions("/bodies/fish/particles", f.step as i64).unwrap(),
         f.bodies[0].particles
     );
-    let (names, rows) = deltafish::series::read(&dir.join("bodies.csv")).unwrap();
+    let (names, rows) = deltafish::output::csv::read(&dir.join("bodies.csv")).unwrap();
     assert_eq!(rows.len() as u64, s.steps, "one bodies.csv row per step");
     assert!(names.contains(&"body.fish.fx_viscous".to_string()));
 }
@@ -206,7 +209,7 @@ fn a_recording_shows_where_each_probe_samples() {
     )
     .unwrap();
     drop(sinks);
-    let d = deltafish::recording::read(&rrd).unwrap();
+    let d = deltafish::output::rerun::read::read(&rrd).unwrap();
     assert!(d.archetypes("/probes/p1").contains("rerun.archetypes.Points2D"));
     assert!(d.is_static("/probes/p1"));
     assert!(d

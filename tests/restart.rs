@@ -40,7 +40,7 @@ fn restart_is_exact(tag: &str, path: &str, sets: &[&str], files: &[&str]) {
     let cps = checkpoints(&whole);
     assert_eq!(cps.len(), 2, "a checkpoint half-way and one at the end: {cps:?}");
     let half = tmp(&format!("{tag}-resumed"));
-    let (c2, solver, lp) = deltafish::checkpoint::read(&cps[0], Some(&case)).unwrap();
+    let (c2, solver, lp) = deltafish::output::checkpoint::read(&cps[0], Some(&case)).unwrap();
     assert!(
         solver.step > 0 && solver.step < s.steps,
         "checkpoint at step {} of {}",
@@ -127,7 +127,7 @@ fn a_checkpoint_of_another_case_or_version_is_refused() {
     run::run(&case, &opts(&dir)).unwrap();
     let cp = checkpoints(&dir).remove(0);
     let other = Case::load(Path::new("cases/taylor_green.toml"), &["fluid.nu=0.02".to_string()]).unwrap();
-    let e = deltafish::checkpoint::read(&cp, Some(&other))
+    let e = deltafish::output::checkpoint::read(&cp, Some(&other))
         .err()
         .expect("another case is refused")
         .to_string();
@@ -147,7 +147,7 @@ fn a_checkpoint_of_another_case_or_version_is_refused() {
     out.extend_from_slice(&bytes[text.len()..]);
     let cp2 = dir.join("forged.dfc");
     std::fs::write(&cp2, out).unwrap();
-    let e = deltafish::checkpoint::read(&cp2, None)
+    let e = deltafish::output::checkpoint::read(&cp2, None)
         .err()
         .expect("another version is refused")
         .to_string();
@@ -157,7 +157,7 @@ fn a_checkpoint_of_another_case_or_version_is_refused() {
     );
     // A damaged file is refused, not a panic.
     std::fs::write(&cp2, &bytes[..bytes.len() / 2]).unwrap();
-    let e = deltafish::checkpoint::read(&cp2, None)
+    let e = deltafish::output::checkpoint::read(&cp2, None)
         .err()
         .expect("a truncated checkpoint is refused")
         .to_string();

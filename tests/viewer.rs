@@ -18,25 +18,18 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
-/// The viewer, or None when it is not installed outside CI (in CI its absence fails).
-fn have_viewer() -> bool {
+/// The viewer must be on PATH: a test whose tool is missing fails, naming how to install it,
+/// rather than passing without it (`scripts/test.sh` installs it into target/test-env).
+fn require_viewer() {
     let ok = Command::new("rerun")
         .arg("--version")
         .output()
         .is_ok_and(|o| o.status.success());
-    if !ok && std::env::var_os("CI").is_some() {
-        panic!(
-            "CI must install the viewer: pip install rerun-sdk=={}",
-            deltafish::viewer::sdk_version()
-        );
-    }
-    if !ok {
-        eprintln!(
-            "skipping: no `rerun` viewer on PATH (pip install rerun-sdk=={})",
-            deltafish::viewer::sdk_version()
-        );
-    }
-    ok
+    assert!(
+        ok,
+        "no `rerun` viewer on PATH: run the tests with scripts/test.sh, or pip install rerun-sdk=={}",
+        deltafish::output::rerun::sdk_version()
+    );
 }
 
 fn free_port() -> u16 {
@@ -102,17 +95,15 @@ fn url(port: u16) -> String {
 }
 
 fn frames_and_rows(rrd: &Path, dir: &Path) -> (usize, usize) {
-    let d = deltafish::recording::read(rrd).unwrap_or_else(|e| panic!("{e}"));
+    let d = deltafish::output::rerun::read::read(rrd).unwrap_or_else(|e| panic!("{e}"));
     let frames = d.steps("/fluid/vorticity").len();
-    let (_, rows) = deltafish::series::read(&dir.join("series.csv")).unwrap();
+    let (_, rows) = deltafish::output::csv::read(&dir.join("series.csv")).unwrap();
     (frames, rows.len())
 }
 
 #[test]
 fn a_live_stream_reaches_a_real_viewer() {
-    if !have_viewer() {
-        return;
-    }
+    require_viewer();
     let dir = tmp("live");
     let got = dir.join("received.rrd");
     let port = free_port();
@@ -135,7 +126,7 @@ fn a_live_stream_reaches_a_real_viewer() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     std::thread::sleep(Duration::from_millis(500));
     stop_viewer(&mut viewer);
-    let d = deltafish::recording::read(&got).unwrap();
+    let d = deltafish::output::rerun::read::read(&got).unwrap();
     assert_eq!(
         d.steps("/fluid/vorticity").len(),
         6,
@@ -150,9 +141,7 @@ fn a_live_stream_reaches_a_real_viewer() {
 
 #[test]
 fn killing_the_viewer_mid_run_loses_nothing() {
-    if !have_viewer() {
-        return;
-    }
+    require_viewer();
     let dir = tmp("killed");
     let port = free_port();
     let mut viewer = start_viewer(port, &dir.join("received.rrd"));
@@ -196,7 +185,7 @@ fn sigint_stops_cleanly_with_a_readable_recording() {
         .unwrap();
     let t0 = Instant::now();
     // Wait for a few frames to be written.
-    while deltafish::series::read(&dir.join("series.csv"))
+    while deltafish::output::csv::read(&dir.join("series.csv"))
         .map(|(_, r)| r.len())
         .unwrap_or(0)
         < 5
@@ -209,7 +198,7 @@ fn sigint_stops_cleanly_with_a_readable_recording() {
     assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stderr));
     let (frames, rows) = frames_and_rows(&rrd, &dir);
     assert!(frames >= 5 && frames == rows, "{frames} frames, {rows} rows");
-    let d = deltafish::recording::read(&rrd).unwrap();
+    let d = deltafish::output::rerun::read::read(&rrd).unwrap();
     assert!(!d.steps("/log").is_empty());
 }
 
@@ -239,9 +228,7 @@ fn a_blow_up_names_step_time_and_particle_and_keeps_everything() {
 
 #[test]
 fn the_real_viewer_opens_a_recording_and_draws_it() {
-    if !have_viewer() {
-        return;
-    }
+    require_viewer();
     let dir = tmp("shot");
     let rrd = dir.join("r.rrd");
     let out = Command::new(bin())
@@ -272,9 +259,7 @@ fn the_real_viewer_opens_a_recording_and_draws_it() {
 
 #[test]
 fn a_stalled_viewer_loses_live_frames_not_recorded_ones() {
-    if !have_viewer() {
-        return;
-    }
+    require_viewer();
     // A viewer that stops reading (SIGSTOP): once Rerun's client queue (100 messages) is full
     // the live channel fills, frames are dropped and counted; the recording keeps every frame.
     // Measured: 94 of 801 frames dropped, peak RSS 175 MB (25 MB recording only).

@@ -13,7 +13,7 @@ fn vtk_json(dir: &std::path::Path) -> serde_json::Value {
         .expect("python3 runs");
     assert!(
         out.status.success(),
-        "vtk_check.py failed (is pip `vtk` installed?): {}",
+        "vtk_check.py failed (VTK missing? run the tests with scripts/test.sh, or pip install vtk==9.7.1): {}",
         String::from_utf8_lossy(&out.stderr)
     );
     serde_json::from_slice(&out.stdout).unwrap()
@@ -43,7 +43,7 @@ fn vtp_files_parse_with_vtk_and_hold_the_solvers_values_at_the_series_times() {
     let body = v["body_plate"].as_array().unwrap();
     assert_eq!(fluid.len(), s.rows.len());
     assert_eq!(body.len(), s.rows.len());
-    let built = run::build(&case);
+    let built = deltafish::setup::build(&case);
     let n_wall = built
         .parts
         .kind

@@ -13,7 +13,7 @@ fn load(path: &str, sets: &[&str]) -> Case {
 #[test]
 fn hydrostatic_tank_settles_to_rho_g_d() {
     let case = load("cases/hydrostatic.toml", &[]);
-    let mut s = run::build(&case);
+    let mut s = deltafish::setup::build(&case);
     let n0 = s.parts.n_fluid;
     let m0: f64 = s.parts.m[..n0].iter().sum();
     let every = case.output_every();
@@ -83,7 +83,7 @@ fn dam_break_classification_at_rest_and_during_the_run() {
     let case = load("cases/dam_break_column.toml", &["time.t_end=0.1"]);
     let dx = case.discretisation.dx;
     let h = case.discretisation.h_over_dx * dx;
-    let mut s = run::build(&case);
+    let mut s = deltafish::setup::build(&case);
     s.surface(None);
     let top_y = 0.292 - 0.5 * dx;
     let top: Vec<usize> = (0..s.parts.n_fluid)
@@ -293,7 +293,7 @@ fn plain_delta_sph_keeps_its_classes_current_and_survives_the_contact_line() {
         &["time.t_end=0.12", "scheme.shifting=\"none\""],
     );
     let dx = case.discretisation.dx;
-    let mut s = run::build(&case);
+    let mut s = deltafish::setup::build(&case);
     let nf = s.parts.n_fluid;
     let mut closest = f64::INFINITY;
     let mut front_at = None;
@@ -340,8 +340,8 @@ fn taking_a_frame_leaves_no_trace_in_the_run() {
     // `Solver::output_view` puts back the run's own, so a run sampled after every step and one
     // never sampled take bitwise the same steps (same step end times: t_stop = t_end for both).
     let case = load("cases/dam_break_column.toml", &["time.t_end=0.05"]);
-    let mut a = run::build(&case);
-    let mut b = run::build(&case);
+    let mut a = deltafish::setup::build(&case);
+    let mut b = deltafish::setup::build(&case);
     let mut seen = 0;
     for _ in 0..60 {
         deltafish::integrator::step(&mut a, 0.05).unwrap();
@@ -361,7 +361,7 @@ fn taking_a_frame_leaves_no_trace_in_the_run() {
 fn a_splash_above_the_walls_is_not_a_blow_up_but_a_particle_through_one_is() {
     // dam_break_column: walls left, right and below, open above (the domain is 0.584 m square).
     let case = load("cases/dam_break_column.toml", &[]);
-    let mut s = run::build(&case);
+    let mut s = deltafish::setup::build(&case);
     let check = |s: &deltafish::scheme::Solver| deltafish::integrator::check_finite(s).is_ok();
     assert!(check(&s));
     let x0 = s.parts.x[0];
@@ -393,7 +393,7 @@ fn ringing_box_energy(layer: f64) -> (f64, f64) {
             &format!("domain.absorbing_layer={layer}"),
         ],
     );
-    let mut s = run::build(&case);
+    let mut s = deltafish::setup::build(&case);
     let nf = s.parts.n_fluid;
     for i in 0..nf {
         s.parts.u[i] = deltafish::V2::new(0.0, 0.1);

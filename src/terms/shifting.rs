@@ -2,7 +2,7 @@
 //! CMAME 315:25, eqs. 23–27; Marrone et al. 2010, JCP 229:3652 for the scan-region detector).
 //!
 //! δr_i = −CFL·Ma·(2h)² Σ_j [1 + R (W_ij/W(Δx))ⁿ] ∇_iW_ij m_j/(ρ_i + ρ_j), CFL·Ma = U_max Δt/h
-//! (the seed report's eq. 16 has c0 where U_max belongs). Applied once per time step, after the
+//! (the study plan's eq. 16 has c0 where U_max belongs). Applied once per time step, after the
 //! integrator's step, to fluid particles only, and then by class (eq. 15):
 //! free surface (λ < 0.4): none; near surface (0.4 ≤ λ ≤ 0.75): (I − n⊗n) δr; interior: δr.
 

@@ -1,9 +1,9 @@
-//! Frames: what the solver hands to its sinks at each output time. Plain data (f32 for what is
-//! drawn), so the solver does not depend on any viewer.
+//! Frames: what a viewer sink takes from the solver at each output time. Plain data (f32 for
+//! what is drawn), so the solver does not depend on any viewer.
 
-use crate::diagnostics::Column;
+use crate::case::Case;
+use crate::diagnostics::{self, Column};
 use crate::scheme::Solver;
-use std::sync::Arc;
 
 /// Per-particle fluid data of one frame, in particle-id order.
 #[derive(Clone, Debug, Default)]
@@ -70,6 +70,64 @@ pub struct RunInfo {
     pub domain: [[f32; 2]; 2],
 }
 
+impl RunInfo {
+    /// Colour ranges from the first frame, with floors for a fluid at rest (ρ0 U_ref² for p,
+    /// U_ref/L_ref for ω, U_ref/(5Δx) with bodies) so colours mean something from the start.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // a NaN range must take the fallback
+    pub fn new(case: &Case, s: &Solver, first: &Frame) -> RunInfo {
+        let f = &first.fluid;
+        let (mut p0, mut p1) = f
+            .pressure
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &p| (a.min(p), b.max(p)));
+        let floor = (case.fluid.rho0 * case.fluid.u_ref * case.fluid.u_ref) as f32;
+        if !(p1 - p0 > 1e-3 * floor) {
+            p0 = -floor;
+            p1 = floor;
+        }
+        // A swimmer starts from rest and sheds vorticity of order U/δ, δ a few Δx: floor the range
+        // there, not at U_ref/L_ref, or the wake is one saturated colour.
+        let w_floor = if case.bodies.is_empty() {
+            case.fluid.u_ref / case.l_ref()
+        } else {
+            case.fluid.u_ref / (5.0 * case.discretisation.dx)
+        };
+        let wmax = f
+            .vorticity
+            .iter()
+            .fold(0.0f32, |m, w| m.max(w.abs()))
+            .max(w_floor as f32);
+        let nf = s.parts.n_fluid;
+        let walls = (nf..s.parts.len())
+            .filter(|&i| s.parts.kind[i] == crate::particles::Kind::Wall)
+            .map(|i| [s.parts.x[i].x as f32, s.parts.x[i].y as f32])
+            .collect();
+        RunInfo {
+            case_name: case.name.clone(),
+            case_toml: case.to_toml(),
+            columns: diagnostics::columns_of(case),
+            walls,
+            probes: case
+                .diagnostics
+                .probes
+                .iter()
+                .map(|p| {
+                    let ends = std::iter::once(p.at).chain(p.to);
+                    (p.name.clone(), ends.map(|x| [x[0] as f32, x[1] as f32]).collect())
+                })
+                .collect(),
+            dx: case.discretisation.dx as f32,
+            pressure_range: [p0, p1],
+            vorticity_max: wmax,
+            free_surface: !(case.domain.periodic[0] && case.domain.periodic[1]),
+            domain: [
+                [case.domain.min[0] as f32, case.domain.min[1] as f32],
+                [case.domain.max[0] as f32, case.domain.max[1] as f32],
+            ],
+        }
+    }
+}
+
 /// Build a frame from the solver (after `Solver::surface`, so λ, classes and L are current).
 pub fn capture(s: &Solver, row: Vec<f64>, log: Vec<String>) -> Frame {
     let nf = s.parts.n_fluid;
@@ -120,12 +178,4 @@ pub fn capture(s: &Solver, row: Vec<f64>, log: Vec<String>) -> Frame {
         bodies,
         log,
     }
-}
-
-/// A consumer of frames. `finish` is called once, whatever the ending, and must leave what it
-/// wrote readable.
-pub trait Sink {
-    fn start(&mut self, info: &RunInfo);
-    fn frame(&mut self, frame: &Arc<Frame>);
-    fn finish(&mut self, ending: &str);
 }

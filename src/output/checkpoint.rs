@@ -251,7 +251,7 @@ pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Solver, Lo
         path: ps.clone(),
         msg: e.to_string(),
     })?;
-    let mut s = crate::run::build(&case);
+    let mut s = crate::setup::build(&case);
     if s.parts.len() != h.n || s.parts.n_fluid != h.n_fluid || s.bodies.len() != h.bodies {
         return Err(fmt("particle counts differ from what its case builds"));
     }
@@ -342,4 +342,52 @@ pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Solver, Lo
             ke0: h.ke0,
         },
     ))
+}
+
+/// Checkpoints as a sink: `OUT/checkpoints/step_NNNNNNNN.dfc` at the first output time after
+/// every multiple of `every` seconds, and at the end (`output.checkpoint_every`).
+pub struct CheckpointSink {
+    dir: std::path::PathBuf,
+    every: f64,
+    next: f64,
+    eps: f64,
+    case: Option<Case>,
+}
+
+impl CheckpointSink {
+    pub fn new(run_dir: &Path, every: f64) -> Self {
+        CheckpointSink {
+            dir: run_dir.join("checkpoints"),
+            every,
+            next: f64::INFINITY,
+            eps: 0.0,
+            case: None,
+        }
+    }
+}
+
+impl super::Sink for CheckpointSink {
+    fn start(&mut self, run: &super::Start<'_>) -> std::io::Result<()> {
+        std::fs::create_dir_all(&self.dir)?;
+        self.next = ((run.solver.t / self.every + 1e-9).floor() + 1.0) * self.every;
+        self.eps = 1e-9 * run.case.output_every();
+        self.case = Some(run.case.clone());
+        Ok(())
+    }
+
+    fn sample(&mut self, _sample: &super::Sample<'_>) -> std::io::Result<()> {
+        Ok(())
+    }
+
+    fn sampled(&mut self, s: &Solver, lp: &LoopState) -> std::io::Result<()> {
+        let Some(case) = &self.case else { return Ok(()) };
+        let last = s.t >= case.time.t_end - self.eps;
+        if s.t >= self.next - self.eps || last {
+            write(&self.dir.join(format!("step_{:08}.dfc", s.step)), case, s, lp)?;
+            while self.next <= s.t + self.eps {
+                self.next += self.every;
+            }
+        }
+        Ok(())
+    }
 }

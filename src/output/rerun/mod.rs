@@ -1,11 +1,14 @@
-//! The Rerun sink: frames → Rerun entities (shared/spec/recording.md), on logger threads behind
+//! The Rerun sink: frames → Rerun entities (docs/outputs.md, "Recording"), on logger threads behind
 //! bounded channels so the solver never waits on a viewer.
 //!
 //! Two streams: the recording (`.rrd` file) gets every frame — its channel blocks only if the
 //! disk falls behind; the live stream (spawned or connected viewer) gets frames with `try_send`
 //! and drops them when the viewer cannot keep up, counting the drops and saying so in `/log`.
 
-use crate::frame::{Frame, RunInfo, Sink};
+pub mod read;
+
+use crate::output::frame::{self, Frame, RunInfo};
+use crate::output::{Finish, Sample, Sink};
 use crossbeam_channel::{bounded, Receiver, Sender, TrySendError};
 use rerun::external::arrow::array::{ArrayRef, Float32Array, UInt8Array};
 use rerun::{RecordingStream, RecordingStreamBuilder};
@@ -90,7 +93,10 @@ pub struct RerunSink {
     streams: Vec<Stream>,
     dropped: Arc<AtomicU64>,
     frames: u64,
+    started: bool,
     finished: bool,
+    /// Clamped shifts already reported in `/log`.
+    clamped_reported: u64,
 }
 
 impl RerunSink {
@@ -125,7 +131,9 @@ impl RerunSink {
             streams,
             dropped,
             frames: 0,
+            started: false,
             finished: false,
+            clamped_reported: 0,
         })
     }
 
@@ -156,11 +164,6 @@ impl RerunSink {
         self.dropped.load(Ordering::Relaxed)
     }
 
-    /// A handle on the drop counter that outlives the sink.
-    pub fn dropped_counter(&self) -> Arc<AtomicU64> {
-        self.dropped.clone()
-    }
-
     fn send_all(&mut self, make: impl Fn() -> Msg) {
         for s in &mut self.streams {
             let Some(tx) = &s.tx else { continue };
@@ -179,7 +182,7 @@ impl RerunSink {
     }
 }
 
-impl Sink for RerunSink {
+impl RerunSink {
     fn start(&mut self, info: &RunInfo) {
         let info = Arc::new(info.clone());
         // The start message must reach the live viewer too: wait for it.
@@ -197,7 +200,7 @@ impl Sink for RerunSink {
         self.send_all(|| Msg::Frame(frame.clone()));
     }
 
-    fn finish(&mut self, ending: &str) {
+    fn end(&mut self, ending: &str) {
         if self.finished {
             return;
         }
@@ -229,9 +232,36 @@ impl Sink for RerunSink {
     }
 }
 
+impl Sink for RerunSink {
+    fn sample(&mut self, sample: &Sample<'_>) -> std::io::Result<()> {
+        let s = sample.solver;
+        let mut log = Vec::new();
+        if s.clamped_shifts > self.clamped_reported {
+            log.push(format!(
+                "shifting: {} shift(s) clamped to scheme.max_shift = {} Δx since the last frame",
+                s.clamped_shifts - self.clamped_reported,
+                sample.case.scheme.max_shift
+            ));
+            self.clamped_reported = s.clamped_shifts;
+        }
+        let f = Arc::new(frame::capture(s, sample.row.to_vec(), log));
+        if !self.started {
+            self.start(&RunInfo::new(sample.case, s, &f));
+            self.started = true;
+        }
+        self.frame(&f);
+        Ok(())
+    }
+
+    fn finish(&mut self, end: &Finish<'_>) -> std::io::Result<()> {
+        self.end(&end.summary.ending.describe(end.solver));
+        Ok(())
+    }
+}
+
 impl Drop for RerunSink {
     fn drop(&mut self) {
-        self.finish("dropped");
+        self.end("dropped");
     }
 }
 

@@ -198,3 +198,33 @@ impl VtkWriter {
         Ok(())
     }
 }
+
+/// ParaView output as a sink: `OUT/vtk/` at every new output frame (`output.vtk`).
+pub struct VtkSink {
+    dir: PathBuf,
+    writer: Option<VtkWriter>,
+}
+
+impl VtkSink {
+    pub fn new(dir: &Path) -> Self {
+        VtkSink {
+            dir: dir.to_path_buf(),
+            writer: None,
+        }
+    }
+}
+
+impl super::Sink for VtkSink {
+    fn start(&mut self, run: &super::Start<'_>) -> std::io::Result<()> {
+        let prior: Vec<f64> = run.loop_state.rows.iter().map(|r| r[0]).collect();
+        self.writer = Some(VtkWriter::create(&self.dir, &prior, &VtkWriter::names(run.case))?);
+        Ok(())
+    }
+
+    fn sample(&mut self, sample: &super::Sample<'_>) -> std::io::Result<()> {
+        match self.writer.as_mut() {
+            Some(w) if sample.new => w.frame(sample.solver),
+            _ => Ok(()),
+        }
+    }
+}

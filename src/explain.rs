@@ -1,0 +1,127 @@
+//! What a case derives without running it (`deltafish explain`, and run.json's `derived`):
+//! particle counts, Δx, h, c0, Ma, Re, Δt and its limit, each body's figures, and a closed
+//! tank's acoustic modes against the swimmers' tail-beat harmonics.
+
+use crate::case::Case;
+use crate::setup;
+use serde_json::json;
+
+/// Derived quantities of a case, for `explain` and run.json.
+pub fn derived(case: &Case) -> serde_json::Value {
+    let p = setup::params(case);
+    let (parts, bodies) = setup::particles_and_bodies(case);
+    let bodies: Vec<serde_json::Value> = bodies
+        .iter()
+        .map(|b| {
+            let free: Vec<&str> = [
+                b.free[0].then_some("x"),
+                b.free[1].then_some("y"),
+                b.free[2].then_some("yaw"),
+            ]
+            .into_iter()
+            .flatten()
+            .collect();
+            json!({
+                "name": b.name,
+                "area_m2": b.area,
+                "mass_kg_per_m": b.mass,
+                "inertia_about_centroid_kg_m": b.inertia.ic,
+                "ghosts": b.mat.len(),
+                "thin_body_cut_from_x_over_l": b.x_cut / b.length,
+                "thin_body_cut_to_x_over_l": b.x_cut_end / b.length,
+                "tail_ghosts": if b.tail_own_side { "own_side" } else { "hidden" },
+                "free": free,
+                "coupling": if b.implicit { "implicit" } else { "explicit" },
+                "pressure_reference": if b.ambient_reference { "ambient" } else { "none" },
+                "pressure_form": if b.sum_form_force { "sum" } else { "fluid" },
+                "l_over_dx": b.length / p.dx,
+                "tail_peak_to_peak_m": b.undulation.map(|u| 2.0 * u.h_max),
+                "tail_beat_frequency_hz": b.undulation.map(|u| 1.0 / u.period),
+            })
+        })
+        .collect();
+    let g = p.gravity.norm();
+    let tank = closed_tank(case, &p).map(|size| {
+        let mut modes = tank_modes(size, p.eos.c0, [6, 6]);
+        modes.truncate(6);
+        let near: Vec<serde_json::Value> = bodies_forcing(case)
+            .map(|(name, f)| {
+                let nearest: Vec<serde_json::Value> = (1..=3)
+                    .map(|k| {
+                        let fk = k as f64 * f;
+                        // Every mode up to twice fk (indices m ≤ 4 fk Lx / c0).
+                        let upto = |l: f64| (4.0 * fk * l / p.eos.c0).ceil() as u32 + 1;
+                        let m = tank_modes(size, p.eos.c0, [upto(size[0]), upto(size[1])])
+                            .into_iter()
+                            .min_by(|a, b| (a.2 - fk).abs().total_cmp(&(b.2 - fk).abs()))
+                            .unwrap();
+                        json!({ "harmonic": k, "hz": fk, "nearest_mode": [m.0, m.1], "mode_hz": m.2, "detuning": m.2 / fk - 1.0 })
+                    })
+                    .collect();
+                json!({ "body": name, "tail_beat_harmonics": nearest })
+            })
+            .collect();
+        json!({
+            "lowest_hz": modes.iter().map(|m| json!({ "mode": [m.0, m.1], "hz": m.2 })).collect::<Vec<_>>(),
+            "bodies": near,
+        })
+    });
+    let (dt, limit) = crate::timestep::stable_dt(p.cfl, p.h, p.eos.c0, case.fluid.u_ref, p.nu, g);
+    json!({
+        "n_fluid": parts.n_fluid,
+        "n_ghost": parts.len() - parts.n_fluid,
+        "dx_m": p.dx,
+        "h_m": p.h,
+        "support_radius_m": p.kernel.support(),
+        "c0_m_per_s": p.eos.c0,
+        "mach": case.fluid.u_ref / p.eos.c0,
+        "reynolds": if p.nu > 0.0 { case.fluid.u_ref * case.l_ref() / p.nu } else { f64::INFINITY },
+        "l_ref_m": case.l_ref(),
+        "cfl": p.cfl,
+        "dt_s": dt,
+        "dt_limit": limit.name(),
+        "steps_to_t_end": (case.time.t_end / dt).ceil(),
+        "output_every_s": case.output_every(),
+        "integrator": format!("{:?}", case.time.integrator).to_lowercase(),
+        "bodies": bodies,
+        "tank_acoustic_modes": tank,
+    })
+}
+
+/// The size (m) of a case's domain if walls close all four sides (`p.closed`) and it is full of
+/// fluid (no gravity, so no free surface): a rigid-walled acoustic box.
+pub fn closed_tank(case: &Case, p: &crate::scheme::Params) -> Option<[f64; 2]> {
+    let all = p.closed.iter().flatten().all(|&c| c);
+    (all && p.gravity == crate::V2::zeros()).then(|| {
+        [
+            case.domain.max[0] - case.domain.min[0],
+            case.domain.max[1] - case.domain.min[1],
+        ]
+    })
+}
+
+/// The acoustic modes (m, n, frequency in Hz), m ≤ max[0], n ≤ max[1], lowest first, of a
+/// rigid-walled box of size (Lx, Ly) m filled with fluid of sound speed c0 (m/s):
+/// f_mn = (c0/2) √((m/Lx)² + (n/Ly)²), (m, n) ≠ (0, 0). A weakly compressible tank rings in
+/// these; a swimmer whose tail-beat frequency (or a harmonic) lies near one drives a standing sound wave across the tank that
+/// the incompressible fish it models would not feel (docs/model.md, "Absorbing layer").
+pub fn tank_modes(size: [f64; 2], c0: f64, max: [u32; 2]) -> Vec<(u32, u32, f64)> {
+    let mut v = Vec::new();
+    for m in 0..=max[0] {
+        for n in 0..=max[1] {
+            if m + n > 0 {
+                let f = 0.5 * c0 * ((m as f64 / size[0]).powi(2) + (n as f64 / size[1]).powi(2)).sqrt();
+                v.push((m, n, f));
+            }
+        }
+    }
+    v.sort_by(|a, b| a.2.total_cmp(&b.2));
+    v
+}
+
+/// (name, tail-beat frequency in Hz) of each undulating body.
+fn bodies_forcing(case: &Case) -> impl Iterator<Item = (String, f64)> + '_ {
+    case.bodies
+        .iter()
+        .filter_map(|b| b.undulation.as_ref().map(|u| (b.name.clone(), 1.0 / u.period)))
+}

@@ -1,0 +1,66 @@
+//! The run's own record: `case.toml` (the case as resolved) and `run.json` (version, git
+//! revision, threads, the derived quantities, and at the end how the run ended).
+
+use super::{Ending, Summary};
+use crate::case::Case;
+use serde_json::json;
+use std::path::{Path, PathBuf};
+
+/// case.toml and run.json as a sink.
+pub struct RunRecord {
+    dir: PathBuf,
+}
+
+impl RunRecord {
+    pub fn new(dir: &Path) -> Self {
+        RunRecord { dir: dir.to_path_buf() }
+    }
+}
+
+impl super::Sink for RunRecord {
+    fn start(&mut self, run: &super::Start<'_>) -> std::io::Result<()> {
+        std::fs::create_dir_all(&self.dir)?;
+        std::fs::write(self.dir.join("case.toml"), run.case.to_toml())?;
+        write_run_json(&self.dir, run.case, None)
+    }
+
+    fn sample(&mut self, _sample: &super::Sample<'_>) -> std::io::Result<()> {
+        Ok(())
+    }
+
+    fn finish(&mut self, end: &super::Finish<'_>) -> std::io::Result<()> {
+        write_run_json(&self.dir, end.case, Some(end.summary))
+    }
+}
+
+fn git_revision() -> Option<String> {
+    let out = std::process::Command::new("git")
+        .args(["-C", env!("CARGO_MANIFEST_DIR"), "rev-parse", "HEAD"])
+        .output()
+        .ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+}
+
+fn write_run_json(dir: &Path, case: &Case, summary: Option<&Summary>) -> std::io::Result<()> {
+    let mut v = json!({
+        "deltafish_version": crate::VERSION,
+        "git_revision": git_revision(),
+        "threads": rayon::current_num_threads(),
+        "case": case.name,
+        "derived": crate::explain::derived(case),
+    });
+    if let Some(s) = summary {
+        v["ending"] = json!(match &s.ending {
+            Ending::Completed => "completed".to_string(),
+            Ending::Interrupted => "interrupted".to_string(),
+            Ending::BlowUp(m) => format!("blow-up: {m}"),
+        });
+        v["steps"] = json!(s.steps);
+        v["wall_seconds"] = json!(s.wall_seconds);
+        v["particle_steps_per_second"] = json!(s.particle_steps_per_second);
+        v["rows"] = json!(s.rows.len());
+    }
+    std::fs::write(dir.join("run.json"), serde_json::to_string_pretty(&v).unwrap() + "\n")
+}
