@@ -198,38 +198,6 @@ pub fn step(s: &mut Solver, t_stop: f64) -> Result<(), BlowUp> {
     Ok(())
 }
 
-/// Whether side `side` (0 low, 1 high) of axis k is closed: a wall there, or, in a case with no
-/// walls at all, any side that is not periodic.
-fn closed_side(s: &Solver, k: usize, side: usize) -> bool {
-    let any_wall = s.params.closed.iter().flatten().any(|&c| c);
-    !s.domain.periodic[k] && (!any_wall || s.params.closed[k][side])
-}
-
-/// Which closed sides of the domain ([[left, right], [bottom, top]]) point x lies beyond.
-pub fn faces_past(s: &Solver, x: V2) -> [[bool; 2]; 2] {
-    let d = &s.domain;
-    std::array::from_fn(|k| {
-        [
-            closed_side(s, k, 0) && x[k] < d.min[k],
-            closed_side(s, k, 1) && x[k] > d.max[k],
-        ]
-    })
-}
-
-/// The closed sides each body's ghosts lie beyond, [[left, right], [bottom, top]] (at the start:
-/// `Solver::body_faces_at_start`).
-pub fn body_faces(s: &Solver) -> Vec<[[bool; 2]; 2]> {
-    s.bodies
-        .iter()
-        .map(|b| {
-            b.range().fold([[false; 2]; 2], |acc, g| {
-                let f = faces_past(s, s.parts.x[g]);
-                std::array::from_fn(|k| [acc[k][0] || f[k][0], acc[k][1] || f[k][1]])
-            })
-        })
-        .collect()
-}
-
 /// Stop on NaN/∞, or a fluid particle more than the kernel support outside a side of the domain
 /// that is closed by a wall, alongside that wall (through an open side, e.g. a tank's open top, a
 /// splash may fly above the walls — measured: a spray particle of `dam_break` at 5.1 H at
@@ -239,7 +207,7 @@ pub fn check_finite(s: &Solver) -> Result<(), BlowUp> {
     let nf = s.parts.n_fluid;
     let margin = s.params.kernel.support();
     let d = &s.domain;
-    let closed = |k: usize, side: usize| closed_side(s, k, side);
+    let closed = |k: usize, side: usize| s.closed_side(k, side);
     let bad = (0..nf).into_par_iter().find_first(|&i| {
         let (x, u, r) = (s.parts.x[i], s.parts.u[i], s.parts.rho[i]);
         !(x.x.is_finite() && x.y.is_finite() && u.x.is_finite() && u.y.is_finite() && r.is_finite())
@@ -277,7 +245,7 @@ pub fn check_finite(s: &Solver) -> Result<(), BlowUp> {
     for (b, body) in s.bodies.iter().enumerate() {
         let start = s.body_faces_at_start.get(b).copied().unwrap_or_default();
         let new_face = |x: V2| {
-            faces_past(s, x)
+            s.faces_past(x)
                 .into_iter()
                 .flatten()
                 .zip(start.iter().flatten())

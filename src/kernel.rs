@@ -4,7 +4,7 @@
 //!
 //! W(r, h) = 7/(4πh²) (1 − q/2)⁴ (2q + 1) for q = r/h ≤ 2, else 0. The support radius is 2h.
 
-use crate::terms::block::F4;
+use crate::math::F4;
 use crate::V2;
 
 /// Wendland C2 kernel for a fixed smoothing length `h` (m).

@@ -16,8 +16,9 @@ pub mod exact;
 pub mod explain;
 pub mod integrator;
 pub mod kernel;
-pub mod neighbours;
+pub mod math;
 pub mod output;
+pub mod pairs;
 pub mod particles;
 pub mod run;
 pub mod scheme;
@@ -25,10 +26,7 @@ pub mod setup;
 pub mod terms;
 pub mod timestep;
 
-/// 2-D vector (m, m/s, …).
-pub type V2 = nalgebra::Vector2<f64>;
-/// 2×2 matrix.
-pub type M2 = nalgebra::Matrix2<f64>;
+pub use math::{M2, V2};
 
 /// The crate version, written into run records.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

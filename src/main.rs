@@ -115,7 +115,7 @@ enum Cmd {
 }
 
 fn load(args: &CaseArgs) -> Result<Case, ExitCode> {
-    Case::load(&args.case, &args.sets).map_err(|e: LoadError| {
+    deltafish::setup::load(&args.case, &args.sets).map_err(|e: LoadError| {
         eprintln!("error: {e}");
         ExitCode::from(2)
     })

@@ -9,15 +9,17 @@ use crate::body::{Body, BodyForce, Cut};
 use crate::case::Integrator;
 use crate::domain::Domain;
 use crate::kernel::WendlandC2;
-use crate::neighbours::NeighbourList;
+use crate::math::{F4, LANES};
+use crate::pairs::block::{self, Block, Ghosts};
+use crate::pairs::neighbours::NeighbourList;
+use crate::pairs::PairCtx;
 use crate::particles::{Kind, Particles, SurfaceClass};
-use crate::terms::block::{self, Block, Ghosts, F4, LANES};
 use crate::terms::continuity::{self, Diffusion};
 use crate::terms::eos::LinearEos;
 use crate::terms::momentum::{self, K_VISCOUS};
 use crate::terms::renormalisation as renorm;
 use crate::terms::shifting::{self, Shifting, Sun2017, SurfaceDetector};
-use crate::terms::{vorticity, wall, PairCtx};
+use crate::terms::{vorticity, wall};
 use crate::{M2, V2};
 use rayon::prelude::*;
 
@@ -222,7 +224,7 @@ impl<const V: usize> block::PairPass for RhsPass<'_, V> {
     }
 
     #[inline(always)]
-    fn particle(&self, blk: &mut Self::Scratch, i: usize, nb: crate::neighbours::Nbrs) -> (f64, V2) {
+    fn particle(&self, blk: &mut Self::Scratch, i: usize, nb: crate::pairs::neighbours::Nbrs) -> (f64, V2) {
         let (parts, vol, k_mu) = (self.parts, self.vol, self.k_mu);
         let nf = parts.n_fluid;
         let (pi, rhoi, ui, gi) = (parts.p[i], parts.rho[i], parts.u[i], parts.grad_rho[i]);
@@ -288,7 +290,7 @@ impl<const V: usize> block::PairPass for ShiftPass<'_, V> {
     /// `V` = 1 (u_j gathered) the renormalised ⟨∇u⟩^L over the fluid for the Taylor correction;
     /// zero with `V` = 0.
     #[inline(always)]
-    fn particle(&self, blk: &mut Self::Scratch, i: usize, nb: crate::neighbours::Nbrs) -> Self::Out {
+    fn particle(&self, blk: &mut Self::Scratch, i: usize, nb: crate::pairs::neighbours::Nbrs) -> Self::Out {
         let (ctx, p, vecs, sun, kernel) = (&self.ctx, self.parts, self.vecs, &self.sun, self.ctx.kernel);
         let (rhoi, ui) = (p.rho[i], p.u[i]);
         let inv_wdx = 1.0 / sun.w_dx;
@@ -364,7 +366,7 @@ impl block::PairPass for MomentPass<'_> {
     }
 
     #[inline(always)]
-    fn particle(&self, blk: &mut Self::Scratch, i: usize, nb: crate::neighbours::Nbrs) -> Self::Out {
+    fn particle(&self, blk: &mut Self::Scratch, i: usize, nb: crate::pairs::neighbours::Nbrs) -> Self::Out {
         let kernel = self.ctx.kernel;
         let rho_i = self.rho[i];
         let mut a = [F4::default(); 5];
@@ -420,7 +422,7 @@ impl block::PairPass for NormalPass<'_> {
     }
 
     #[inline(always)]
-    fn particle(&self, blk: &mut Self::Scratch, i: usize, nb: crate::neighbours::Nbrs) -> Self::Out {
+    fn particle(&self, blk: &mut Self::Scratch, i: usize, nb: crate::pairs::neighbours::Nbrs) -> Self::Out {
         let (ctx, parts, vol, h, detector) = (&self.ctx, self.parts, self.vol, self.h, self.detector);
         let nf = parts.n_fluid;
         let kernel = ctx.kernel;
@@ -578,7 +580,7 @@ impl Solver {
             work: Work::default(),
         };
         s.place_bodies(0.0);
-        s.body_faces_at_start = crate::integrator::body_faces(&s);
+        s.body_faces_at_start = s.body_faces();
         s.rebuild_neighbours(true);
         // Classes (and λ, normals) of the initial state: the pressure term needs them.
         s.surface(None);
@@ -596,7 +598,7 @@ impl Solver {
         let nf = self.parts.n_fluid;
         let radius = self.params.kernel.support() + self.params.skin;
         if sort && nf > 1 {
-            let grid = crate::neighbours::Grid::layout(&self.parts.x[..nf], &self.domain, radius);
+            let grid = crate::pairs::neighbours::Grid::layout(&self.parts.x[..nf], &self.domain, radius);
             let mut keyed: Vec<(u64, usize)> = (0..nf).map(|i| (grid.morton_index(self.parts.x[i]), i)).collect();
             keyed.sort_unstable();
             let perm: Vec<usize> = keyed.into_iter().map(|(_, i)| i).collect();
@@ -654,6 +656,38 @@ impl Solver {
             kernel: &self.params.kernel,
             cut,
         }
+    }
+
+    /// Whether side `side` (0 low, 1 high) of axis k is closed: a wall there, or, in a case with no
+    /// walls at all, any side that is not periodic.
+    pub fn closed_side(&self, k: usize, side: usize) -> bool {
+        let any_wall = self.params.closed.iter().flatten().any(|&c| c);
+        !self.domain.periodic[k] && (!any_wall || self.params.closed[k][side])
+    }
+
+    /// Which closed sides of the domain ([[left, right], [bottom, top]]) point x lies beyond.
+    pub fn faces_past(&self, x: V2) -> [[bool; 2]; 2] {
+        let d = &self.domain;
+        std::array::from_fn(|k| {
+            [
+                self.closed_side(k, 0) && x[k] < d.min[k],
+                self.closed_side(k, 1) && x[k] > d.max[k],
+            ]
+        })
+    }
+
+    /// The closed sides each body's ghosts lie beyond, [[left, right], [bottom, top]] (at the start:
+    /// `Solver::body_faces_at_start`).
+    pub fn body_faces(&self) -> Vec<[[bool; 2]; 2]> {
+        self.bodies
+            .iter()
+            .map(|b| {
+                b.range().fold([[false; 2]; 2], |acc, g| {
+                    let f = self.faces_past(self.parts.x[g]);
+                    std::array::from_fn(|k| [acc[k][0] || f[k][0], acc[k][1] || f[k][1]])
+                })
+            })
+            .collect()
     }
 
     /// Move every body's ghosts to time t with the bodies' current frame state (X, V, A):
@@ -885,7 +919,8 @@ impl Solver {
         let nf = self.parts.n_fluid;
         let mut out = std::mem::take(&mut self.work.moments);
         out.resize(nf, (M2::identity(), 1.0, V2::zeros()));
-        self.nl.par_fill_pass(
+        block::par_fill_pass(
+            &self.nl,
             &mut out,
             &MomentPass {
                 ctx: self.ctx(),
@@ -975,7 +1010,7 @@ impl Solver {
             params: p,
             cut_mask: &self.cut_mask,
         };
-        self.nl.par_fill_pass(out, &pass);
+        block::par_fill_pass(&self.nl, out, &pass);
     }
 
     /// λ, L, classes and normals of the fluid at the current positions (for shifting and for
@@ -997,7 +1032,8 @@ impl Solver {
                 let scale = -c * (2.0 * h) * (2.0 * h);
                 let (ctx, vol, sun) = (self.ctx(), &self.vol[..], self.params.sun);
                 if self.params.shift_correction {
-                    self.nl.par_fill_pass(
+                    block::par_fill_pass(
+                        &self.nl,
                         &mut out,
                         &ShiftPass::<1> {
                             ctx,
@@ -1009,7 +1045,8 @@ impl Solver {
                         },
                     );
                 } else {
-                    self.nl.par_fill_pass(
+                    block::par_fill_pass(
+                        &self.nl,
                         &mut out,
                         &ShiftPass::<0> {
                             ctx,
@@ -1039,7 +1076,7 @@ impl Solver {
             h,
             detector: self.params.detector,
         };
-        self.nl.par_fill_pass(&mut out, &pass);
+        block::par_fill_pass(&self.nl, &mut out, &pass);
         for (i, &(n, class)) in out.iter().enumerate() {
             self.parts.normal[i] = n;
             self.parts.class[i] = class;

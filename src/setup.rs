@@ -1,7 +1,11 @@
 //! Builders: turn a case into particles and solver parameters.
 
-use crate::body::Body;
-use crate::case::{Case, Flow, NearBodyForm, Side, TensileSwitch, WallCondition};
+use crate::body::fish::Undulation;
+use crate::body::naca::Naca;
+use crate::body::options::{Coupling, Dof, PressureForm, PressureReference, TailGhosts};
+use crate::body::{column, fill_columns, Body, BodyForce, Inertia};
+use crate::case::BodyCfg;
+use crate::case::{err, Case, CaseError, Flow, LoadError, NearBodyForm, Shape, Side, TensileSwitch, WallCondition};
 use crate::domain::Domain;
 use crate::exact::TaylorGreen;
 use crate::kernel::WendlandC2;
@@ -11,6 +15,7 @@ use crate::terms::eos::LinearEos;
 use crate::terms::shifting::Sun2017;
 use crate::V2;
 use rand::{Rng, SeedableRng};
+use std::f64::consts::PI;
 
 pub fn domain(case: &Case) -> Domain {
     Domain {
@@ -85,7 +90,7 @@ pub fn particles_and_bodies(case: &Case) -> (Particles, Vec<Body>) {
     let mut bodies: Vec<Body> = case
         .bodies
         .iter()
-        .map(|b| Body::from_cfg(b, case.fluid.rho0, dx, 2.0 * case.discretisation.h_over_dx * dx))
+        .map(|b| body(b, case.fluid.rho0, dx, 2.0 * case.discretisation.h_over_dx * dx))
         .collect();
     let mut parts = Particles::default();
     let ghosts: Vec<Vec<(V2, V2, V2)>> = bodies
@@ -247,4 +252,216 @@ fn segment_distance(p: V2, a: V2, b: V2) -> f64 {
 pub fn build(case: &Case) -> Solver {
     let (parts, bodies) = particles_and_bodies(case);
     Solver::with_bodies(params(case), domain(case), parts, bodies)
+}
+
+/// The checks that need a built body, after the schema's (`Case::validate`): each body's swept
+/// box, with the kernel support round it, must stay off the walls and inside the domain.
+pub fn check(case: &Case) -> Result<(), CaseError> {
+    let d = &case.domain;
+    let dx = case.discretisation.dx;
+    let support = 2.0 * case.discretisation.h_over_dx * dx;
+    for (b, body) in case.bodies.iter().enumerate() {
+        let f = |k: &str| format!("bodies[{b}].{k}");
+        // The body's swept box, with the kernel support around it, must stay off the walls.
+        let (lo, hi) = self::body(body, case.fluid.rho0, dx, support).bounding_box(0.0);
+        for k in 0..2 {
+            let wall_lo = case.has_wall([Side::Left, Side::Bottom][k]);
+            let wall_hi = case.has_wall([Side::Right, Side::Top][k]);
+            // A plate may reach into a wall by up to the kernel support (a partition across a
+            // channel, sealed at both ends); any other body keeps the support clear of walls.
+            let margin = if body.shape == Shape::Plate { -support } else { support };
+            if (wall_lo && lo[k] < d.min[k] + margin - 1e-9) || (wall_hi && hi[k] > d.max[k] - margin + 1e-9) {
+                return Err(err(
+                    &f("head"),
+                    format!("{:?}", body.head),
+                    &format!(
+                        "the body ({:?}–{:?} m) overlaps a wall or comes within the kernel support {support} m of it",
+                        [lo[0], lo[1]],
+                        [hi[0], hi[1]]
+                    ),
+                ));
+            }
+            let reach = if body.shape == Shape::Plate { support } else { 0.0 };
+            if (!wall_lo && lo[k] < d.min[k] - 1e-9)
+                || (!wall_hi && hi[k] > d.max[k] + 1e-9)
+                || lo[k] < d.min[k] - reach - 1e-9
+                || hi[k] > d.max[k] + reach + 1e-9
+            {
+                return Err(err(
+                    &f("head"),
+                    format!("{:?}", body.head),
+                    &format!(
+                        "the body ({:?}–{:?} m) must lie inside the domain {:?}–{:?} (m)",
+                        [lo[0], lo[1]],
+                        [hi[0], hi[1]],
+                        d.min,
+                        d.max
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Read, override and validate a case (`Case::load`), then make the checks that need built
+/// bodies (`check`): what the command line runs before anything is written.
+pub fn load(path: &std::path::Path, sets: &[String]) -> Result<Case, LoadError> {
+    let case = Case::load(path, sets)?;
+    check(&case)?;
+    Ok(case)
+}
+
+/// As `load`, from text; `origin` names it in messages.
+pub fn from_toml(text: &str, origin: &str, sets: &[String]) -> Result<Case, LoadError> {
+    let case = Case::from_toml(text, origin, sets)?;
+    check(&case)?;
+    Ok(case)
+}
+
+/// The body of a case entry, with its ghosts' material points on a lattice of spacing `dx`
+/// (not yet placed in the particle arrays: `first` is set by the caller).
+pub fn body(c: &BodyCfg, rho0: f64, dx: f64, support: f64) -> Body {
+    let l = c.length;
+    let (naca, plate_half) = match c.shape {
+        Shape::Naca0012 => (Some(Naca::naca0012(l, c.trailing_edge)), 0.0),
+        Shape::Plate => (None, 0.5 * c.thickness.unwrap_or(dx)),
+    };
+    let area = match &naca {
+        Some(n) => n.area_and_centroid().0,
+        None => 2.0 * plate_half * l,
+    };
+    let undulation = c.undulation.as_ref().map(|u| Undulation {
+        length: l,
+        period: u.period,
+        wavelength: u.wavelength * l,
+        h_max: u.h_max * l,
+        t0: u.t0.unwrap_or(u.period),
+    });
+    let pts: Vec<(f64, f64)> = match &naca {
+        Some(n) => n.fill(dx),
+        None => fill_columns(l, dx, |_| plate_half),
+    };
+    let half = |x: f64| match &naca {
+        Some(n) => n.half_thickness(x),
+        None => plate_half,
+    };
+    let x_cut = match (c.thin_body_cut, c.thin_body_cut_from) {
+        (false, _) => l,
+        (true, Some(f)) => f * l,
+        (true, None) => {
+            // From the thickest section aft, the first x where 2 y_t < 2h.
+            let m = 2000;
+            let xs = |k: usize| l * k as f64 / m as f64;
+            let k_max = (0..=m)
+                .max_by(|&a, &b| half(xs(a)).total_cmp(&half(xs(b))))
+                .unwrap_or(0);
+            let k_max = if naca.is_none() { 0 } else { k_max };
+            (k_max..=m).map(xs).find(|&x| 2.0 * half(x) < support).unwrap_or(l)
+        }
+    };
+    // Ghosts: ahead of x_cut the fill of the outline, seen from both sides; from x_cut aft
+    // each side has its own `layers` of ghosts, stacked from its face of the outline inwards
+    // (through the midline and beyond the other face where the body is thinner than the
+    // kernel), and seen only by the fluid on that side: each side keeps a full kernel
+    // support and the pressure jump across the body.
+    let layers = (support / dx - 1e-9).ceil().max(1.0) as usize;
+    let x_cut_end = if x_cut < l {
+        c.thin_body_cut_to.map_or(l, |f| f * l)
+    } else {
+        l
+    };
+    let mut mat = Vec::with_capacity(pts.len());
+    let mut side = Vec::with_capacity(pts.len());
+    for &(s, n) in &pts {
+        if s < x_cut {
+            mat.push(V2::new(s, n));
+            side.push(0);
+        }
+    }
+    let ni = (l / dx).ceil() as usize;
+    for i in 0..ni {
+        let s = (i as f64 + 0.5) * dx;
+        if s < x_cut {
+            continue;
+        }
+        let yt = half(s);
+        if s > x_cut_end {
+            // Aft of the cut's end: the column's fill, at least one ghost on the midline,
+            // seen from both sides (so the pressure jump falls to zero there).
+            for (s, n) in column(s, ((2.0 * yt / dx).round() as usize).max(1), dx) {
+                mat.push(V2::new(s, n));
+                side.push(0);
+            }
+            continue;
+        }
+        for sd in [1i8, -1] {
+            for k in 0..layers {
+                mat.push(V2::new(s, sd as f64 * (yt - (k as f64 + 0.5) * dx)));
+                side.push(sd);
+            }
+        }
+    }
+    let dm = dx.min(l / 100.0);
+    let mass_pts: Vec<V2> = match &naca {
+        Some(n) => n.fill(dm),
+        None => fill_columns(l, dm, |_| plate_half),
+    }
+    .into_iter()
+    .map(|(s, n)| V2::new(s, n))
+    .collect();
+    let x0 = V2::new(c.head[0], c.head[1]);
+    let mut b = Body {
+        name: c.name.clone(),
+        length: l,
+        naca,
+        plate_half,
+        undulation,
+        phi: c.heading.to_radians() + PI,
+        rot: (c.heading.to_radians() + PI).sin_cos(),
+        omega: 0.0,
+        alpha: 0.0,
+        free: [
+            c.free.contains(&Dof::X),
+            c.free.contains(&Dof::Y),
+            c.free.contains(&Dof::Yaw),
+        ],
+        rc: x0,
+        vc: V2::zeros(),
+        ac: V2::zeros(),
+        rc0: x0,
+        mass_pts,
+        inertia: Inertia::default(),
+        velocity: V2::new(c.velocity[0], c.velocity[1]),
+        ramp: c.ramp,
+        x0,
+        mass: c.mass.unwrap_or(rho0 * area),
+        area,
+        no_slip: c.condition == WallCondition::NoSlip,
+        x_cut,
+        x_cut_end,
+        tail_own_side: c.tail_ghosts == TailGhosts::OwnSide,
+        x: x0,
+        v: V2::zeros(),
+        a: V2::zeros(),
+        first: 0,
+        mat,
+        side,
+        force: BodyForce::default(),
+        step_force: BodyForce::default(),
+        centroid: x0,
+        implicit: match c.coupling {
+            Some(k) => k == Coupling::Implicit,
+            None => c.free.contains(&Dof::Y) || c.free.contains(&Dof::Yaw),
+        },
+        jac: [[0.0; 3]; 3],
+        ambient_reference: c.pressure_reference == PressureReference::Ambient,
+        sum_form_force: c.pressure_form == PressureForm::Sum,
+    };
+    b.inertia = b.inertia_at(0.0);
+    b.rc0 = b.x0 + b.to_lab_vec(b.inertia.qc[0]);
+    b.rc = b.rc0;
+    b.prescribe(0.0);
+    b.sync(0.0);
+    b
 }

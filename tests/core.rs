@@ -3,12 +3,12 @@
 use deltafish::case::Case;
 use deltafish::domain::Domain;
 use deltafish::kernel::WendlandC2;
-use deltafish::neighbours::{brute_force, NeighbourList};
+use deltafish::pairs::neighbours::{brute_force, NeighbourList};
+use deltafish::pairs::PairCtx;
 use deltafish::particles::{Kind, Particles, SurfaceClass};
 use deltafish::run::{self, Options};
 use deltafish::scheme::Solver;
 use deltafish::terms::renormalisation as renorm;
-use deltafish::terms::PairCtx;
 use deltafish::{setup, M2, V2};
 
 fn lattice(n: usize, dx: f64) -> Vec<V2> {
@@ -273,7 +273,7 @@ fn shifting_rescues_the_perfect_lattice() {
 
 #[test]
 fn lane_kernels_equal_the_scalar_ones_and_vanish_beyond_the_support() {
-    use deltafish::terms::block::F4;
+    use deltafish::math::F4;
     let k = WendlandC2::new(0.02);
     let (mut ew, mut ef) = (0.0f64, 0.0f64);
     for n in 0..300 {

@@ -2,7 +2,6 @@
 //! random `--set` overrides) must load or be refused with an error, never panic. Runs for about
 //! three seconds with a fixed seed, so CI is repeatable.
 
-use deltafish::case::Case;
 use rand::{Rng, SeedableRng};
 use std::time::{Duration, Instant};
 
@@ -105,7 +104,7 @@ fn mutated_cases_never_panic_the_loader() {
                 )
             })
             .collect();
-        let r = std::panic::catch_unwind(|| Case::from_toml(&text, "fuzz", &sets).map(|c| c.to_toml()));
+        let r = std::panic::catch_unwind(|| deltafish::setup::from_toml(&text, "fuzz", &sets).map(|c| c.to_toml()));
         match r {
             Ok(Ok(_)) => loaded += 1,
             Ok(Err(e)) => assert!(!e.to_string().is_empty()),

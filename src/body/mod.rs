@@ -23,7 +23,8 @@
 pub mod fish;
 pub mod naca;
 
-use crate::case::{BodyCfg, Dof, Shape};
+pub mod options;
+
 use crate::V2;
 use fish::Undulation;
 use naca::Naca;
@@ -81,7 +82,7 @@ pub struct Body {
     pub phi: f64,
     /// (sin φ, cos φ), set with φ at each placement (`sync`): the pair cut turns points into
     /// the body frame for every tested pair, so the rotation is not recomputed there.
-    rot: (f64, f64),
+    pub(crate) rot: (f64, f64),
     /// Yaw rate ω = dφ/dt (rad/s) and its rate α (rad/s²); zero while yaw is held.
     pub omega: f64,
     pub alpha: f64,
@@ -192,153 +193,6 @@ fn ramp(t: f64, tau: f64) -> (f64, f64, f64) {
 }
 
 impl Body {
-    /// The body of a case entry, with its ghosts' material points on a lattice of spacing `dx`
-    /// (not yet placed in the particle arrays: `first` is set by the caller).
-    pub fn from_cfg(c: &BodyCfg, rho0: f64, dx: f64, support: f64) -> Body {
-        let l = c.length;
-        let (naca, plate_half) = match c.shape {
-            Shape::Naca0012 => (Some(Naca::naca0012(l, c.trailing_edge)), 0.0),
-            Shape::Plate => (None, 0.5 * c.thickness.unwrap_or(dx)),
-        };
-        let area = match &naca {
-            Some(n) => n.area_and_centroid().0,
-            None => 2.0 * plate_half * l,
-        };
-        let undulation = c.undulation.as_ref().map(|u| Undulation {
-            length: l,
-            period: u.period,
-            wavelength: u.wavelength * l,
-            h_max: u.h_max * l,
-            t0: u.t0.unwrap_or(u.period),
-        });
-        let pts: Vec<(f64, f64)> = match &naca {
-            Some(n) => n.fill(dx),
-            None => fill_columns(l, dx, |_| plate_half),
-        };
-        let half = |x: f64| match &naca {
-            Some(n) => n.half_thickness(x),
-            None => plate_half,
-        };
-        let x_cut = match (c.thin_body_cut, c.thin_body_cut_from) {
-            (false, _) => l,
-            (true, Some(f)) => f * l,
-            (true, None) => {
-                // From the thickest section aft, the first x where 2 y_t < 2h.
-                let m = 2000;
-                let xs = |k: usize| l * k as f64 / m as f64;
-                let k_max = (0..=m)
-                    .max_by(|&a, &b| half(xs(a)).total_cmp(&half(xs(b))))
-                    .unwrap_or(0);
-                let k_max = if naca.is_none() { 0 } else { k_max };
-                (k_max..=m).map(xs).find(|&x| 2.0 * half(x) < support).unwrap_or(l)
-            }
-        };
-        // Ghosts: ahead of x_cut the fill of the outline, seen from both sides; from x_cut aft
-        // each side has its own `layers` of ghosts, stacked from its face of the outline inwards
-        // (through the midline and beyond the other face where the body is thinner than the
-        // kernel), and seen only by the fluid on that side: each side keeps a full kernel
-        // support and the pressure jump across the body.
-        let layers = (support / dx - 1e-9).ceil().max(1.0) as usize;
-        let x_cut_end = if x_cut < l {
-            c.thin_body_cut_to.map_or(l, |f| f * l)
-        } else {
-            l
-        };
-        let mut mat = Vec::with_capacity(pts.len());
-        let mut side = Vec::with_capacity(pts.len());
-        for &(s, n) in &pts {
-            if s < x_cut {
-                mat.push(V2::new(s, n));
-                side.push(0);
-            }
-        }
-        let ni = (l / dx).ceil() as usize;
-        for i in 0..ni {
-            let s = (i as f64 + 0.5) * dx;
-            if s < x_cut {
-                continue;
-            }
-            let yt = half(s);
-            if s > x_cut_end {
-                // Aft of the cut's end: the column's fill, at least one ghost on the midline,
-                // seen from both sides (so the pressure jump falls to zero there).
-                for (s, n) in column(s, ((2.0 * yt / dx).round() as usize).max(1), dx) {
-                    mat.push(V2::new(s, n));
-                    side.push(0);
-                }
-                continue;
-            }
-            for sd in [1i8, -1] {
-                for k in 0..layers {
-                    mat.push(V2::new(s, sd as f64 * (yt - (k as f64 + 0.5) * dx)));
-                    side.push(sd);
-                }
-            }
-        }
-        let dm = dx.min(l / 100.0);
-        let mass_pts: Vec<V2> = match &naca {
-            Some(n) => n.fill(dm),
-            None => fill_columns(l, dm, |_| plate_half),
-        }
-        .into_iter()
-        .map(|(s, n)| V2::new(s, n))
-        .collect();
-        let x0 = V2::new(c.head[0], c.head[1]);
-        let mut b = Body {
-            name: c.name.clone(),
-            length: l,
-            naca,
-            plate_half,
-            undulation,
-            phi: c.heading.to_radians() + PI,
-            rot: (c.heading.to_radians() + PI).sin_cos(),
-            omega: 0.0,
-            alpha: 0.0,
-            free: [
-                c.free.contains(&Dof::X),
-                c.free.contains(&Dof::Y),
-                c.free.contains(&Dof::Yaw),
-            ],
-            rc: x0,
-            vc: V2::zeros(),
-            ac: V2::zeros(),
-            rc0: x0,
-            mass_pts,
-            inertia: Inertia::default(),
-            velocity: V2::new(c.velocity[0], c.velocity[1]),
-            ramp: c.ramp,
-            x0,
-            mass: c.mass.unwrap_or(rho0 * area),
-            area,
-            no_slip: c.condition == crate::case::WallCondition::NoSlip,
-            x_cut,
-            x_cut_end,
-            tail_own_side: c.tail_ghosts == crate::case::TailGhosts::OwnSide,
-            x: x0,
-            v: V2::zeros(),
-            a: V2::zeros(),
-            first: 0,
-            mat,
-            side,
-            force: BodyForce::default(),
-            step_force: BodyForce::default(),
-            centroid: x0,
-            implicit: match c.coupling {
-                Some(k) => k == crate::case::Coupling::Implicit,
-                None => c.free.contains(&Dof::Y) || c.free.contains(&Dof::Yaw),
-            },
-            jac: [[0.0; 3]; 3],
-            ambient_reference: c.pressure_reference == crate::case::PressureReference::Ambient,
-            sum_form_force: c.pressure_form == crate::case::PressureForm::Sum,
-        };
-        b.inertia = b.inertia_at(0.0);
-        b.rc0 = b.x0 + b.to_lab_vec(b.inertia.qc[0]);
-        b.rc = b.rc0;
-        b.prescribe(0.0);
-        b.sync(0.0);
-        b
-    }
-
     /// Set the held degrees of freedom to the prescribed motion at time t: with yaw held, the
     /// head's; with yaw free, the centroid's (a body turning about its centroid). Held yaw keeps
     /// the heading (ω = α = 0).
@@ -800,7 +654,7 @@ pub fn fill_columns(length: f64, dx: f64, half: impl Fn(f64) -> f64) -> Vec<(f64
 }
 
 /// The k material points (s, n) of one fill column at s: spaced Δx and centred on the midline.
-fn column(s: f64, k: usize, dx: f64) -> impl Iterator<Item = (f64, f64)> {
+pub(crate) fn column(s: f64, k: usize, dx: f64) -> impl Iterator<Item = (f64, f64)> {
     (0..k).map(move |j| (s, (j as f64 - 0.5 * (k as f64 - 1.0)) * dx))
 }
 

@@ -247,7 +247,7 @@ pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Solver, Lo
             });
         }
     }
-    let case = Case::from_toml(&h.case_toml, &ps, &[]).map_err(|e| CheckpointError::BadCase {
+    let case = crate::setup::from_toml(&h.case_toml, &ps, &[]).map_err(|e| CheckpointError::BadCase {
         path: ps.clone(),
         msg: e.to_string(),
     })?;

@@ -1,7 +1,6 @@
 //! One unit per term of the δ+-SPH model (model.md; Sun et al. 2017, CMAME 315:25). Each
-//! function's doc gives its formula, units and source; `scheme.rs` calls them in order.
+//! function's doc gives its formula, units and source; `scheme.rs` calls them in order; the pair machinery they run on is `pairs`.
 
-pub mod block;
 pub mod continuity;
 pub mod eos;
 pub mod momentum;
@@ -9,43 +8,3 @@ pub mod renormalisation;
 pub mod shifting;
 pub mod vorticity;
 pub mod wall;
-
-use crate::domain::Domain;
-use crate::kernel::WendlandC2;
-use crate::V2;
-
-/// What a pair loop needs to know about the particles.
-#[derive(Clone, Copy)]
-pub struct PairCtx<'a> {
-    pub x: &'a [V2],
-    pub domain: &'a Domain,
-    pub kernel: &'a WendlandC2,
-    /// Pairs cut by a thin body (model.md, "Bodies thinner than the kernel"); None without bodies.
-    pub cut: Option<crate::body::Cut<'a>>,
-}
-
-impl PairCtx<'_> {
-    /// Visit every neighbour j of i inside the kernel support with (j, r_ji, |r_ji|, F) where
-    /// ∇_iW_ij = F r_ji. Self and coincident pairs are skipped.
-    #[inline(always)]
-    pub fn pairs(&self, i: usize, nbrs: &[u32], mut f: impl FnMut(usize, V2, f64, f64)) {
-        let xi = self.x[i];
-        let s2 = self.kernel.support2;
-        let img = self.domain.images();
-        for &j in nbrs {
-            let j = j as usize;
-            let d = img.apply(self.x[j] - xi);
-            let r2 = d.norm_squared();
-            if r2 >= s2 || r2 == 0.0 {
-                continue;
-            }
-            if let Some(c) = &self.cut {
-                if c.blocked(i, j, xi, xi + d) {
-                    continue;
-                }
-            }
-            let r = r2.sqrt();
-            f(j, d, r, self.kernel.grad_factor(r));
-        }
-    }
-}

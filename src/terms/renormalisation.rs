@@ -4,7 +4,7 @@
 //! B_i = Σ_j r_ji ⊗ ∇_iW_ij V_j (≈ I inside the fluid, dimensionless), L_i = B_i⁻¹, and
 //! λ_i = the smallest eigenvalue of B_i (of the moment matrix, not of L_i).
 
-use super::PairCtx;
+use crate::pairs::PairCtx;
 use crate::{M2, V2};
 
 /// Below this λ the matrix B is treated as ill conditioned (a particle with a nearly empty

@@ -1,7 +1,7 @@
 //! Vorticity ω_z from the renormalised SPH velocity gradient (Randles & Libersky 1996):
 //! ⟨∇u⟩_i^L = Σ_j (u_j − u_i) ⊗ (L_i ∇_iW_ij) V_j, ω_z = ∂v/∂x − ∂u/∂y (1/s).
 
-use super::PairCtx;
+use crate::pairs::PairCtx;
 use crate::{M2, V2};
 
 #[inline]

@@ -6,8 +6,8 @@
 //! ρ_g = ρ0 + p_g/c0²; ũ_g = Σ_f u_f W_gf / Σ_f W_gf and, for no-slip, u*_g = 2u_g − ũ_g in the
 //! viscous term. A ghost with no fluid neighbour keeps p = 0 and u* = u_g.
 
-use super::PairCtx;
 use crate::domain::Domain;
+use crate::pairs::PairCtx;
 use crate::V2;
 
 /// The part of f − a_g (m/s²) that the extrapolation of a tank-wall ghost at `x` uses: the

@@ -8,12 +8,11 @@
 //! Padding entries (up to the next multiple of `LANES`) sit at twice the kernel support with all
 //! fields zero, so every kernel factor — and every term — of a padding entry is exactly zero.
 
+use super::neighbours::{Nbrs, NeighbourList};
 use super::PairCtx;
-use crate::neighbours::Nbrs;
+use crate::math::{F4, LANES};
 use crate::V2;
 
-/// Pairs per lane group.
-pub const LANES: usize = 4;
 /// Pairs gathered before the arithmetic runs (a multiple of `LANES`).
 pub const CAP: usize = 64;
 
@@ -122,6 +121,12 @@ pub fn fill<const S: usize, const V: usize>(
     blk.pad(2.0 * ctx.kernel.support());
 }
 
+/// `out[i]` = `pass`'s result for particle i over its neighbours in `list`, in parallel chunks
+/// with one scratch value per chunk; the result does not depend on the number of threads.
+pub fn par_fill_pass<P: PairPass>(list: &NeighbourList, out: &mut [P::Out], pass: &P) {
+    list.par_for_each(out, || pass.scratch(), |w, i, nb| run(pass, w, i, nb));
+}
+
 /// The loop of `fill` for one combination of periodic images (`WRAP`) and a thin-body cut
 /// (`CUT`). Callers guarantee every index of `run` is below the length of `ctx.x` and of every
 /// column.
@@ -197,12 +202,6 @@ pub fn runs(nb: Nbrs) -> impl Iterator<Item = Nbrs> {
     nb.runs(CAP)
 }
 
-/// Sum the lanes of a partial sum in a fixed order.
-#[inline(always)]
-pub fn total(a: &[f64; LANES]) -> f64 {
-    (a[0] + a[1]) + (a[2] + a[3])
-}
-
 /// A pair loop over every particle: `particle` computes one particle's result from its
 /// neighbours, with scratch `W`. Implementations mark `particle` `#[inline(always)]`, so `run`
 /// can compile it for AVX2 (4 lanes per instruction instead of SSE2's 2) on CPUs that have it.
@@ -237,69 +236,10 @@ unsafe fn particle_avx2<P: PairPass>(pass: &P, w: &mut P::Scratch, i: usize, nb:
     pass.particle(w, i, nb)
 }
 
-/// `LANES` values operated on lane by lane: written as plain per-lane arithmetic, which the
-/// compiler maps onto one SIMD register (AVX2) or two (SSE2). The pair loops keep their partial
-/// sums in these.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[repr(C, align(32))]
-pub struct F4(pub [f64; LANES]);
-
 impl F4 {
-    #[inline(always)]
-    pub fn splat(v: f64) -> Self {
-        F4([v; LANES])
-    }
-
     /// Entries k..k + LANES of a block column.
     #[inline(always)]
     pub fn at(col: &[f64; CAP], k: usize) -> Self {
         F4(*lanes(col, k))
-    }
-
-    #[inline(always)]
-    pub fn sqrt(self) -> Self {
-        F4(self.0.map(f64::sqrt))
-    }
-
-    /// max(x, 0) per lane.
-    #[inline(always)]
-    pub fn max0(self) -> Self {
-        F4(self.0.map(|v| v.max(0.0)))
-    }
-
-    /// The lanes added in a fixed order.
-    #[inline(always)]
-    pub fn sum(self) -> f64 {
-        total(&self.0)
-    }
-}
-
-macro_rules! f4_op {
-    ($tr:ident, $f:ident, $op:tt) => {
-        impl std::ops::$tr for F4 {
-            type Output = F4;
-            #[inline(always)]
-            fn $f(self, o: F4) -> F4 {
-                F4([self.0[0] $op o.0[0], self.0[1] $op o.0[1], self.0[2] $op o.0[2], self.0[3] $op o.0[3]])
-            }
-        }
-        impl std::ops::$tr<f64> for F4 {
-            type Output = F4;
-            #[inline(always)]
-            fn $f(self, o: f64) -> F4 {
-                F4([self.0[0] $op o, self.0[1] $op o, self.0[2] $op o, self.0[3] $op o])
-            }
-        }
-    };
-}
-f4_op!(Add, add, +);
-f4_op!(Sub, sub, -);
-f4_op!(Mul, mul, *);
-f4_op!(Div, div, /);
-
-impl std::ops::AddAssign for F4 {
-    #[inline(always)]
-    fn add_assign(&mut self, o: F4) {
-        *self = *self + o;
     }
 }

@@ -6,7 +6,7 @@
 //! of positions. Lists are kept while no particle has moved more than half the skin since they
 //! were built. With the default skin of 0.02h that is about one build per integrator stage: the
 //! lists then hold almost only pairs inside the support, which the blocked pair loops
-//! (`terms::block`) gain more from than they lose to the builds (docs/performance.md).
+//! (`pairs::block`) gain more from than they lose to the builds (docs/performance.md).
 //!
 //! Lists are built in fixed chunks of particles and each list is ordered by cell, then by
 //! particle index, so every per-particle sum runs in the same order on any number of threads.
@@ -257,6 +257,34 @@ pub struct NeighbourList {
 }
 
 impl NeighbourList {
+    /// `out[i]` = `f(scratch, i, neighbours of i)` for every particle, in parallel chunks with
+    /// one scratch value per chunk (`block::par_fill_pass` runs the gather blocks on it); the
+    /// result does not depend on the number of threads.
+    pub fn par_for_each<S, O: Send>(
+        &self,
+        out: &mut [O],
+        scratch: impl Fn() -> S + Sync,
+        f: impl Fn(&mut S, usize, Nbrs) -> O + Sync,
+    ) {
+        out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, o)| {
+            let ch = &self.chunks[c];
+            let mut w = scratch();
+            for (k, slot) in o.iter_mut().enumerate() {
+                let i = c * CHUNK + k;
+                let list = &ch.nbrs[ch.offsets[k] as usize..ch.offsets[k + 1] as usize];
+                *slot = f(
+                    &mut w,
+                    i,
+                    Nbrs {
+                        list,
+                        wrap: self.wraps[i],
+                        n: self.x_build.len(),
+                    },
+                );
+            }
+        });
+    }
+
     /// Build lists for all of `x`. `accept(i, j)` says whether j may appear in i's list.
     pub fn build(
         x: &[V2],
@@ -375,30 +403,6 @@ impl NeighbourList {
             for (k, slot) in o.iter_mut().enumerate() {
                 let nb = &ch.nbrs[ch.offsets[k] as usize..ch.offsets[k + 1] as usize];
                 *slot = f(c * CHUNK + k, nb);
-            }
-        });
-    }
-
-    /// `out[i]` = `pass`'s result for particle i, in parallel chunks with one scratch value per
-    /// chunk (the gather blocks of `terms::block`); the result does not depend on the number
-    /// of threads.
-    pub fn par_fill_pass<P: crate::terms::block::PairPass>(&self, out: &mut [P::Out], pass: &P) {
-        out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, o)| {
-            let ch = &self.chunks[c];
-            let mut w = pass.scratch();
-            for (k, slot) in o.iter_mut().enumerate() {
-                let i = c * CHUNK + k;
-                let list = &ch.nbrs[ch.offsets[k] as usize..ch.offsets[k + 1] as usize];
-                *slot = crate::terms::block::run(
-                    pass,
-                    &mut w,
-                    i,
-                    Nbrs {
-                        list,
-                        wrap: self.wraps[i],
-                        n: self.x_build.len(),
-                    },
-                );
             }
         });
     }
