@@ -115,7 +115,7 @@ def main():
             text = fdoc or "(no doc line)"
             ch = choices(ty)
             if ch:
-                text += " One of: " + "; ".join(f"`{v}`: {d}" for v, d in ch) + "."
+                text += " One of: " + "; ".join(f"`{v}`: {d.rstrip('.')}" for v, d in ch) + "."
             text = text.replace("|", "\\|")
             out.append(f"| `{key}` | {text} |")
         out.append("")

@@ -18,7 +18,13 @@ if [ "${1:-}" = "--compare" ]; then
     for f in "$d"/checkpoints/*.dfc; do
       [ -f "$f" ] || continue
       g="$new/$c/checkpoints/$(basename "$f")"
-      if cmp -s "$f" "$g"; then echo "same    $c/checkpoints/$(basename "$f")"; else echo "DIFFERS $c/checkpoints/$(basename "$f")"; bad=1; fi
+      name="$c/checkpoints/$(basename "$f")"
+      if cmp -s "$f" "$g"; then echo "same    $name"
+      elif cmp -s <(tail -n +2 "$f") <(tail -n +2 "$g"); then
+        # The JSON header line holds the resolved case's text: a new spelling of the same case
+        # changes it, not the state.
+        echo "same    $name (state; the header's case text differs)"
+      else echo "DIFFERS $name"; bad=1; fi
     done
   done
   exit $bad

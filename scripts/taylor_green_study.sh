@@ -28,8 +28,8 @@ PY
 row nx25 discretisation.dx=0.04
 row nx50 discretisation.dx=0.02
 row nx100 discretisation.dx=0.01
-row nx50_antuono scheme.diffusion=\"antuono\"
-row nx100_antuono discretisation.dx=0.01 scheme.diffusion=\"antuono\"
+row nx50_antuono scheme.diffusion=\"antuono2010\"
+row nx100_antuono discretisation.dx=0.01 scheme.diffusion=\"antuono2010\"
 row nx50_noshift scheme.shifting=\"none\"
 row lattice_nx50_sun2017 initial.perturb=0
 row lattice_nx50_none initial.perturb=0 scheme.shifting=\"none\"

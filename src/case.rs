@@ -70,6 +70,20 @@ pub struct Case {
     /// Moving bodies filled with ghost particles: the fish (model.md, "The fish").
     #[serde(default)]
     pub bodies: Vec<BodyCfg>,
+    /// What loading noted (earlier spellings of a field, read under their new name); the
+    /// command line prints them. No part of the case's meaning.
+    #[serde(skip)]
+    pub notes: Notes,
+}
+
+/// Notes made while loading a case: never part of its meaning, so always equal.
+#[derive(Clone, Debug, Default)]
+pub struct Notes(pub Vec<String>);
+
+impl PartialEq for Notes {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 /// The travelling-wave undulation of model.md eqs. 24–26 (Sun, Colagrossi & Zhang 2018).
@@ -398,29 +412,18 @@ fn d_skin() -> f64 {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SchemeCfg {
-    /// Density-diffusion variant: `antuono` (default) or `molteni_colagrossi`.
-    #[serde(default = "d_diffusion")]
-    pub diffusion: Diffusion,
-    /// δ (–), default 0.1 (model.md eq. 4).
-    #[serde(default = "d_delta")]
-    pub delta: f64,
-    /// Shifting: `sun2017` (δ+-SPH, default) or `none` (δ-SPH).
-    #[serde(default = "d_shifting")]
-    pub shifting: Shifting,
-    /// R in the shifting law (–), default 0.2 (eq. 16).
-    #[serde(default = "d_shift_r")]
-    pub shift_r: f64,
-    /// n in the shifting law (–), default 4 (eq. 16).
-    #[serde(default = "d_shift_n")]
-    pub shift_n: i32,
-    /// Largest shift per step as a fraction of Δx (–), default 0.2; larger shifts are clamped
-    /// and counted in the log.
-    #[serde(default = "d_max_shift")]
-    pub max_shift: f64,
-    /// Correct a shifted particle's velocity to first order, u ← u + ⟨∇u⟩^L·δr (–), default
-    /// false (model.md shifts positions only).
+    /// Density diffusion (model.md eqs. 4–8): a variant's name, `antuono2010` (default; also
+    /// `antuono`) or `molteni_colagrossi2009` (also `molteni_colagrossi`), or a table
+    /// `{ type = "antuono2010", delta = 0.1 }` with its coefficient δ (–, default 0.1).
     #[serde(default)]
-    pub shift_correction: bool,
+    pub diffusion: DiffusionCfg,
+    /// Particle shifting (model.md eqs. 14–16): `sun2017` (δ+-SPH, default) or `none` (δ-SPH),
+    /// or a table `{ type = "sun2017", r = 0.2, n = 4, max_shift = 0.2, correction = false }`:
+    /// R and n of eq. 16 (–, defaults 0.2 and 4), the largest shift per step as a fraction of Δx
+    /// (–, default 0.2; larger shifts are clamped and counted in the log), and whether a shifted
+    /// particle's velocity is corrected to first order, u ← u + ⟨∇u⟩^L·δr (default false).
+    #[serde(default)]
+    pub shifting: ShiftingCfg,
     /// Free-surface detector: `marrone2010` (default) or `lambda`.
     #[serde(default = "d_detector")]
     pub surface_detector: SurfaceDetector,
@@ -432,6 +435,256 @@ pub struct SchemeCfg {
     /// (`NearBodyForm`).
     #[serde(default = "d_near_body_form")]
     pub near_body_form: NearBodyForm,
+    /// Read as `scheme.diffusion.delta` (the earlier flat key; noted when used).
+    #[serde(default, skip_serializing)]
+    pub delta: Option<f64>,
+    /// Read as `scheme.shifting.r` (the earlier flat key; noted when used).
+    #[serde(default, skip_serializing)]
+    pub shift_r: Option<f64>,
+    /// Read as `scheme.shifting.n` (the earlier flat key; noted when used).
+    #[serde(default, skip_serializing)]
+    pub shift_n: Option<i32>,
+    /// Read as `scheme.shifting.max_shift` (the earlier flat key; noted when used).
+    #[serde(default, skip_serializing)]
+    pub max_shift: Option<f64>,
+    /// Read as `scheme.shifting.correction` (the earlier flat key; noted when used).
+    #[serde(default, skip_serializing)]
+    pub shift_correction: Option<bool>,
+}
+
+/// `scheme.diffusion`: the variant and its coefficient.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DiffusionCfg {
+    /// The variant (`Diffusion`).
+    #[serde(rename = "type")]
+    pub kind: Diffusion,
+    /// δ (–), default 0.1 (model.md eq. 4).
+    pub delta: f64,
+    /// Given by name alone (so the earlier flat key may set δ).
+    #[serde(skip)]
+    by_name: SameForm,
+}
+
+impl Default for DiffusionCfg {
+    fn default() -> Self {
+        DiffusionCfg {
+            kind: Diffusion::Antuono2010,
+            delta: 0.1,
+            by_name: SameForm(true),
+        }
+    }
+}
+
+/// `scheme.shifting`: the technique and its parameters.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct ShiftingCfg {
+    /// The technique (`Shifting`).
+    #[serde(rename = "type")]
+    pub kind: Shifting,
+    /// R in eq. 16 (–), default 0.2.
+    pub r: f64,
+    /// n in eq. 16 (–), default 4.
+    pub n: i32,
+    /// Largest shift per step as a fraction of Δx (–), default 0.2.
+    pub max_shift: f64,
+    /// First-order velocity correction of a shifted particle (–), default false.
+    pub correction: bool,
+    #[serde(skip)]
+    by_name: SameForm,
+}
+
+impl Default for ShiftingCfg {
+    fn default() -> Self {
+        ShiftingCfg {
+            kind: Shifting::Sun2017,
+            r: 0.2,
+            n: 4,
+            max_shift: 0.2,
+            correction: false,
+            by_name: SameForm(true),
+        }
+    }
+}
+
+/// How a variant was written (by name or as a table): no part of the case's meaning, so two
+/// cases that differ only in it compare equal.
+#[derive(Clone, Copy, Debug, Default)]
+struct SameForm(bool);
+
+impl PartialEq for SameForm {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+/// Deserialize a variant written by name (a string, parsed as `N`) or as a table whose `type`
+/// names it (parsed as `T`), into `C`.
+fn name_or_table<'de, D, N, T, C>(d: D, expecting: &'static str) -> Result<C, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    N: Deserialize<'de> + Into<C>,
+    T: Deserialize<'de> + Into<C>,
+{
+    use serde::de::{self, IntoDeserializer};
+    struct V<N, T, C>(&'static str, std::marker::PhantomData<(N, T, C)>);
+    impl<'de, N: Deserialize<'de> + Into<C>, T: Deserialize<'de> + Into<C>, C> de::Visitor<'de> for V<N, T, C> {
+        type Value = C;
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str(self.0)
+        }
+        fn visit_str<E: de::Error>(self, v: &str) -> Result<C, E> {
+            N::deserialize(v.into_deserializer()).map(Into::into)
+        }
+        fn visit_map<A: de::MapAccess<'de>>(self, m: A) -> Result<C, A::Error> {
+            T::deserialize(de::value::MapAccessDeserializer::new(m)).map(Into::into)
+        }
+    }
+    d.deserialize_any(V::<N, T, C>(expecting, std::marker::PhantomData))
+}
+
+/// The table form of `scheme.diffusion`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DiffusionTable {
+    #[serde(rename = "type")]
+    kind: Diffusion,
+    #[serde(default = "d_delta")]
+    delta: f64,
+}
+
+impl From<Diffusion> for DiffusionCfg {
+    fn from(kind: Diffusion) -> Self {
+        DiffusionCfg {
+            kind,
+            ..Default::default()
+        }
+    }
+}
+
+impl From<DiffusionTable> for DiffusionCfg {
+    fn from(t: DiffusionTable) -> Self {
+        DiffusionCfg {
+            kind: t.kind,
+            delta: t.delta,
+            by_name: SameForm(false),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for DiffusionCfg {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        name_or_table::<D, Diffusion, DiffusionTable, DiffusionCfg>(
+            d,
+            "a density-diffusion name or a table { type = \"antuono2010\", delta = 0.1 }",
+        )
+    }
+}
+
+/// The table form of `scheme.shifting`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ShiftingTable {
+    #[serde(rename = "type")]
+    kind: Shifting,
+    #[serde(default = "d_shift_r")]
+    r: f64,
+    #[serde(default = "d_shift_n")]
+    n: i32,
+    #[serde(default = "d_max_shift")]
+    max_shift: f64,
+    #[serde(default)]
+    correction: bool,
+}
+
+impl From<Shifting> for ShiftingCfg {
+    fn from(kind: Shifting) -> Self {
+        ShiftingCfg {
+            kind,
+            ..Default::default()
+        }
+    }
+}
+
+impl From<ShiftingTable> for ShiftingCfg {
+    fn from(t: ShiftingTable) -> Self {
+        ShiftingCfg {
+            kind: t.kind,
+            r: t.r,
+            n: t.n,
+            max_shift: t.max_shift,
+            correction: t.correction,
+            by_name: SameForm(false),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for ShiftingCfg {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        name_or_table::<D, Shifting, ShiftingTable, ShiftingCfg>(
+            d,
+            "a shifting name or a table { type = \"sun2017\", r = 0.2, n = 4, max_shift = 0.2, correction = false }",
+        )
+    }
+}
+
+impl SchemeCfg {
+    /// Fold the earlier flat keys (`scheme.delta`, `shift_r`, `shift_n`, `max_shift`,
+    /// `shift_correction`) into the variants' tables, with a note naming the new key for each;
+    /// refused beside a table form, which must carry its own parameters.
+    fn fold_flat_keys(&mut self, notes: &mut Vec<String>) -> Result<(), CaseError> {
+        let mut note =
+            |old: &str, new: &str| notes.push(format!("scheme.{old} is read as scheme.{new}; write it there"));
+        let table = |old: &str, new: &str| {
+            err(
+                &format!("scheme.{old}"),
+                "given",
+                &format!(
+                    "cannot stand beside a table scheme.{}: write it as scheme.{new}",
+                    new.split('.').next().unwrap()
+                ),
+            )
+        };
+        if let Some(v) = self.delta.take() {
+            if !self.diffusion.by_name.0 {
+                return Err(table("delta", "diffusion.delta"));
+            }
+            note("delta", "diffusion.delta");
+            self.diffusion.delta = v;
+        }
+        let sh = &mut self.shifting;
+        let flat: [(&str, &str, bool); 4] = [
+            ("shift_r", "shifting.r", self.shift_r.is_some()),
+            ("shift_n", "shifting.n", self.shift_n.is_some()),
+            ("max_shift", "shifting.max_shift", self.max_shift.is_some()),
+            (
+                "shift_correction",
+                "shifting.correction",
+                self.shift_correction.is_some(),
+            ),
+        ];
+        for (old, new, given) in flat {
+            if given {
+                if !sh.by_name.0 {
+                    return Err(table(old, new));
+                }
+                note(old, new);
+            }
+        }
+        if let Some(v) = self.shift_r.take() {
+            sh.r = v;
+        }
+        if let Some(v) = self.shift_n.take() {
+            sh.n = v;
+        }
+        if let Some(v) = self.max_shift.take() {
+            sh.max_shift = v;
+        }
+        if let Some(v) = self.shift_correction.take() {
+            sh.correction = v;
+        }
+        Ok(())
+    }
 }
 
 /// The form of eq. 10 in the momentum equation of fluid next to a body
@@ -479,14 +732,8 @@ fn d_tensile_switch() -> TensileSwitch {
     TensileSwitch::Interior
 }
 
-fn d_diffusion() -> Diffusion {
-    Diffusion::Antuono
-}
 fn d_delta() -> f64 {
     0.1
-}
-fn d_shifting() -> Shifting {
-    Shifting::Sun2017
 }
 fn d_shift_r() -> f64 {
     0.2
@@ -723,6 +970,10 @@ impl Case {
                 allowed: inner,
             })
         })?;
+        let mut case = case;
+        let mut notes = Vec::new();
+        case.scheme.fold_flat_keys(&mut notes)?;
+        case.notes = Notes(notes);
         case.validate()?;
         Ok(case)
     }
@@ -937,12 +1188,16 @@ impl Case {
             }
         }
         let s = &self.scheme;
-        nonneg("scheme.delta", s.delta, "–")?;
-        nonneg("scheme.shift_r", s.shift_r, "–")?;
-        if !(1..=16).contains(&s.shift_n) {
-            return Err(err("scheme.shift_n", s.shift_n, "must be a whole number in 1..=16"));
+        nonneg("scheme.diffusion.delta", s.diffusion.delta, "–")?;
+        nonneg("scheme.shifting.r", s.shifting.r, "–")?;
+        if !(1..=16).contains(&s.shifting.n) {
+            return Err(err(
+                "scheme.shifting.n",
+                s.shifting.n,
+                "must be a whole number in 1..=16",
+            ));
         }
-        pos("scheme.max_shift", s.max_shift, "fraction of Δx")?;
+        pos("scheme.shifting.max_shift", s.shifting.max_shift, "fraction of Δx")?;
         pos("time.t_end", self.time.t_end, "s")?;
         if let Some(c) = self.time.cfl {
             if !(c.is_finite() && c > 0.0 && c <= 4.0) {

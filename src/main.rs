@@ -115,10 +115,14 @@ enum Cmd {
 }
 
 fn load(args: &CaseArgs) -> Result<Case, ExitCode> {
-    deltafish::setup::load(&args.case, &args.sets).map_err(|e: LoadError| {
+    let case = deltafish::setup::load(&args.case, &args.sets).map_err(|e: LoadError| {
         eprintln!("error: {e}");
         ExitCode::from(2)
-    })
+    })?;
+    for n in &case.notes.0 {
+        eprintln!("note: {n}");
+    }
+    Ok(case)
 }
 
 fn out_dir(case: &Case, out: Option<PathBuf>) -> PathBuf {

@@ -261,3 +261,66 @@ fn an_output_directory_that_cannot_be_written_is_refused() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+/// A variant carries its own parameters (`scheme.shifting = { type = "sun2017", r = 0.3 }`);
+/// the earlier flat keys still load, with a note naming the new key, and resolve to the same
+/// case; beside a table they are refused, naming the key to use.
+#[test]
+fn variants_carry_their_parameters_and_the_flat_keys_still_load() {
+    use deltafish::case::Case;
+    let path = std::path::Path::new("cases/taylor_green.toml");
+    let set = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let table = Case::load(
+        path,
+        &set(&[
+            "scheme.shifting={type=\"sun2017\", r=0.3, n=2, max_shift=0.1, correction=true}",
+            "scheme.diffusion={type=\"antuono2010\", delta=0.05}",
+        ]),
+    )
+    .unwrap();
+    let flat = Case::load(
+        path,
+        &set(&[
+            "scheme.shift_r=0.3",
+            "scheme.shift_n=2",
+            "scheme.max_shift=0.1",
+            "scheme.shift_correction=true",
+            "scheme.diffusion=\"antuono\"",
+            "scheme.delta=0.05",
+        ]),
+    )
+    .unwrap();
+    assert_eq!(table.scheme, flat.scheme);
+    assert_eq!(table.to_toml(), flat.to_toml());
+    assert_eq!(
+        (
+            flat.scheme.shifting.r,
+            flat.scheme.shifting.n,
+            flat.scheme.diffusion.delta
+        ),
+        (0.3, 2, 0.05)
+    );
+    assert!(table.notes.0.is_empty());
+    assert_eq!(flat.notes.0.len(), 5, "{:?}", flat.notes.0);
+    assert!(flat
+        .notes
+        .0
+        .iter()
+        .any(|n| n.contains("scheme.shift_r") && n.contains("scheme.shifting.r")));
+    // The resolved case reads back as itself.
+    let again = Case::from_toml(&flat.to_toml(), "resolved", &[]).unwrap();
+    assert_eq!(again, flat);
+    expect_bad(
+        &["scheme.shifting={type=\"sun2017\"}", "scheme.shift_n=2"],
+        &["scheme.shift_n", "scheme.shifting.n"],
+    );
+    expect_bad(
+        &["scheme.shifting={type=\"sun2017\", m=2}"],
+        &["scheme.shifting.m", "unknown field"],
+    );
+    expect_bad(&["scheme.shifting={r=0.2}"], &["scheme.shifting", "type"]);
+    expect_bad(
+        &["scheme.shifting={type=\"sun2017\", n=40}"],
+        &["scheme.shifting.n", "1..=16"],
+    );
+}

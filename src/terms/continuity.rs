@@ -11,27 +11,30 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Diffusion {
-    /// ψ_ij = 2(ρ_j − ρ_i) (eq. 5; Molteni & Colagrossi 2009).
-    MolteniColagrossi,
+    /// ψ_ij = 2(ρ_j − ρ_i) (eq. 5; Molteni & Colagrossi 2009). Also read as `molteni_colagrossi`.
+    #[serde(alias = "molteni_colagrossi")]
+    MolteniColagrossi2009,
     /// ψ_ij = 2(ρ_j − ρ_i) − (⟨∇ρ⟩_i^L + ⟨∇ρ⟩_j^L)·r_ji (eqs. 7–8; Antuono et al. 2010), the
-    /// δ-SPH default: it vanishes for a linear (e.g. hydrostatic) density field.
-    Antuono,
+    /// δ-SPH default: it vanishes for a linear (e.g. hydrostatic) density field. Also read as
+    /// `antuono`.
+    #[serde(alias = "antuono")]
+    Antuono2010,
 }
 
 impl Diffusion {
-    pub const NAMES: &'static [&'static str] = &["antuono", "molteni_colagrossi"];
+    pub const NAMES: &'static [&'static str] = &["antuono2010", "molteni_colagrossi2009"];
 
     /// Whether ψ needs the renormalised density gradients.
     pub fn needs_gradient(self) -> bool {
-        matches!(self, Diffusion::Antuono)
+        matches!(self, Diffusion::Antuono2010)
     }
 
     /// ψ_ij (kg/m³).
     #[inline(always)]
     pub fn psi(self, rho_i: f64, rho_j: f64, grad_i: V2, grad_j: V2, r_ji: V2) -> f64 {
         match self {
-            Diffusion::MolteniColagrossi => 2.0 * (rho_j - rho_i),
-            Diffusion::Antuono => 2.0 * (rho_j - rho_i) - (grad_i + grad_j).dot(&r_ji),
+            Diffusion::MolteniColagrossi2009 => 2.0 * (rho_j - rho_i),
+            Diffusion::Antuono2010 => 2.0 * (rho_j - rho_i) - (grad_i + grad_j).dot(&r_ji),
         }
     }
 }

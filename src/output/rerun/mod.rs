@@ -238,9 +238,9 @@ impl Sink for RerunSink {
         let mut log = Vec::new();
         if s.clamped_shifts > self.clamped_reported {
             log.push(format!(
-                "shifting: {} shift(s) clamped to scheme.max_shift = {} Δx since the last frame",
+                "shifting: {} shift(s) clamped to scheme.shifting.max_shift = {} Δx since the last frame",
                 s.clamped_shifts - self.clamped_reported,
-                sample.case.scheme.max_shift
+                sample.case.scheme.shifting.max_shift
             ));
             self.clamped_reported = s.clamped_shifts;
         }
