@@ -6,8 +6,8 @@ usage: body_pressure.py RUN DX [T0 T1] [--body NAME] [--length L]
 For each output frame with T0 < t <= T1 (default 0.556–1.39 s: periods 3–5 of T = 0.278 s), the
 fluid particles within 1.5 DX of the body's ghosts of s/L in [0.9, tail], [0.75, 0.9) and
 [0.4, 0.6); prints over the frames the mean pressure (Pa), the mean of each frame's minimum, the
-lowest, the mean 5th percentile and the mean number of particles. README, "The body's force in
-tension": the suction at the tail tip grows like c0.
+lowest, the mean 5th percentile and the mean number of particles. docs/validation/fish.md: the
+suction at the tail tip grows like c0.
 """
 import argparse
 import os

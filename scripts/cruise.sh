@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The fish's cruising speed: fish.toml in a tank 12 L long (the 8 L tank of the live case moves
-# the speed at t = 10T by ≈ 5 %: README "The fish"), PERIODS tail-beat periods, a checkpoint
+# the speed at t = 10T by ≈ 5 %: docs/validation/fish.md), PERIODS tail-beat periods, a checkpoint
 # every period; then the cycle means and the period from which the speed stays within ±1 %.
 # Run again after an interruption and it resumes from the newest checkpoint (bit for bit).
 # Usage: scripts/cruise.sh [DX] [PERIODS] [SEED]   (defaults 0.0074 = L/Δx 50, 16, 1)

@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # Where the thin-body cut starts moves a rigid foil's pressure force, and more at a higher sound
-# speed (issue 5; README "Where the cut starts"). The fish of fish_towed.toml without its
+# speed (issue 5; docs/validation/fish.md). The fish of fish_towed.toml without its
 # undulation (h_max = 0), towed at U through still water, four periods (the first ramps the
 # speed up), at c0 = 10 and 20 m/s, with the cut from its automatic start, without the cut, and
 # from 0.6 L and 0.8 L (bodies[].thin_body_cut_from; L/Δx 50 and 100 start it at 0.665 L and
 # 0.855 L by themselves). A rigid symmetric foil at zero incidence feels a drag; neither its
 # size nor its sign should depend on c0 or on where the cut starts.
 # Usage: scripts/cut_study.sh [DX] [U] [TAIL]   (defaults 0.0148 = L/Δx 25, 0.6 m/s, hidden;
-# TAIL is bodies[].tail_ghosts, `hidden` or `own_side`: README "Behind the tail"); 8 runs,
+# TAIL is bodies[].tail_ghosts, `hidden` or `own_side`: docs/validation/fish.md); 8 runs,
 # ≈ 25 min on two cores at L/Δx 25 (two runs at a time, one thread each).
 # Results: out/cut_study/dx<DX>[_own_side]/<cut>_c<c0>/bodies.csv and the table printed at the end.
 set -euo pipefail

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""README figures for the dam break: surge front against Koshizuka & Oka / Martin & Moyce, and
+"""The dam-break figures of docs/validation/dam_break.md: surge front against Koshizuka & Oka / Martin & Moyce, and
 P1 against Buchner's first peak.
 usage: plot_dam_break.py COLUMN_RUN_DIR [TANK_RUN_DIR [COLUMN_2X_DIR TANK_2X_DIR]]
 (the optional pair: the same cases at twice the resolution, drawn beside the default)."""

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The fish figures for the README (matplotlib).
+"""The fish figures of docs/validation/fish.md (matplotlib).
 
 usage: plot_fish.py speed OUT.png LABEL=RUN_DIR ...        surge speed against t/T
        plot_fish.py sweep OUT.png LABEL:FREE_U:U=RUN_DIR,U=RUN_DIR ...  towed thrust against U

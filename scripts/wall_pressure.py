@@ -4,8 +4,7 @@ published δ-SPH computations of the same tank.
 
 usage: wall_pressure.py RUN_DIR [RUN_DIR_2X] [--plot FILE.png [--title TEXT]] [--shifted-plot FILE.png]
 (--plot draws the last run given; --shifted-plot draws `p1` and `p1_shifted` of every run, labelled
-by directory name, against Marrone 2011's P1 and Buchner's record: README "P1 as the literature
-samples it")
+by directory name, against Marrone 2011's P1 and Buchner's record: docs/validation/dam_break.md)
 
 RUN_DIR is a `cases/dam_break.toml` run; its series.csv has the probe columns `p1` (0.267 H,
 reference-data.md's P1) and `pw_<k>` at y = k/1000 H on the far wall (the case file lists them).

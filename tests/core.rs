@@ -240,7 +240,7 @@ fn every_case_file_loads_and_runs_two_steps() {
 #[test]
 fn taylor_green_re100_nx50_matches_the_exact_solution() {
     // Issue 2: linf ≤ 3 %, l1 ≤ 3 %, KE/KE_exact in [0.95, 1.06] at t = 2, nx = 50, default
-    // perturbed lattice. Measured (seed 1): see README.
+    // perturbed lattice. Measured (seed 1): docs/validation/taylor_green.md.
     let case = tg_case(&[]);
     let s = run_rows(&case, None);
     let (linf, l1, ke) = (
@@ -260,7 +260,7 @@ fn taylor_green_re100_nx50_matches_the_exact_solution() {
 #[test]
 fn shifting_rescues_the_perfect_lattice() {
     // On a perfect lattice the strain squeezes particles into lines that break up and dump
-    // energy. δ+-SPH keeps KE/KE_exact ≥ 0.75 (measured 0.789, session 7); δ-SPH loses most of it (0.138).
+    // energy. δ+-SPH keeps KE/KE_exact ≥ 0.75 (measured 0.789); δ-SPH loses most of it (0.138).
     let plus = run_rows(&tg_case(&["initial.perturb=0"]), None)
         .last("ke_ratio")
         .unwrap();

@@ -491,10 +491,10 @@ fn an_undulating_body_in_a_vacuum_keeps_zero_momentum() {
 fn the_fish_accelerates_head_first_from_rest() {
     // fish.toml at its default L/Δx = 25 for four periods. Measured (cycle-mean surge speed,
     // periods 1–4): 0.048, 0.239, 0.345, 0.370 m/s, head first (+x), the head 0.278 m forward,
-    // with the body's pressure force in eq. 10's sum form (session 14, `bodies.pressure_form`;
+    // with the body's pressure force in eq. 10's sum form (a68f5ab, `bodies.pressure_form`;
     // in the fluid's own form, which lost the pressure of fluid in tension: 0.071, 0.272, 0.387,
-    // 0.457 and 0.330 m), with the tank's absorbing layer (session 9; without it 0.069, 0.277, 0.365, 0.414 and
-    // 0.312 m), the force summed over the pressure less its ambient reference (session 8; 0.071, 0.287,
+    // 0.457 and 0.330 m), with the tank's absorbing layer (3ee945f; without it 0.069, 0.277, 0.365, 0.414 and
+    // 0.312 m), the force summed over the pressure less its ambient reference (1ab4543; 0.071, 0.287,
     // 0.370, 0.399 and 0.313 m over the raw pressure, which felt the closed tank's mean pressure
     // as a drag; 0.066, 0.266, 0.349, 0.339 and 0.283 m with the fluid cleared Δx/2 round the body).
     // (0.069, 0.323, 0.485, 0.562 before the ghosts could pull, when the body felt no suction;
@@ -554,7 +554,7 @@ fn the_fish_accelerates_head_first_from_rest() {
 #[test]
 fn a_fish_free_to_recoil_swims_with_a_bounded_yaw() {
     // fish.toml free in x, y and yaw (two periods, L/Δx = 25, implicit coupling: the default
-    // here): the fluid's torque turns the body about its centroid. Measured (session 14, the
+    // here): the fluid's torque turns the body about its centroid. Measured (with the
     // body's pressure force in eq. 10's sum form): max |θ| 0.059 rad, max |ω| 1.46 rad/s,
     // cycle-mean head speed 0.012 then 0.028 m/s. Earlier (the fluid's own form, before the
     // tank's absorbing layer): max |θ| 0.087 rad,
@@ -591,9 +591,9 @@ fn a_fish_free_to_recoil_swims_with_a_bounded_yaw() {
 fn a_still_foil_feels_its_buoyancy_and_no_sideways_force() {
     // foil_still.toml at its default L/Δx = 50 (closed tank, so no sloshing rocks the force): the
     // Δt-weighted mean force over 0.5–1.5 s. Issue 5: Fy within 3 % of ρ0 g A, |Fx| < 1 % of it.
-    // Measured: Fy/(ρ0 g A) = 1.020, Fx/(ρ0 g A) = 0.0037 (0.0061 with session 13's fluid form of
+    // Measured: Fy/(ρ0 g A) = 1.020, Fx/(ρ0 g A) = 0.0037 (0.0061 with the fluid form of
     // eq. 10, `bodies.pressure_form`) with the force summed over the pressure
-    // less its ambient reference (`bodies.pressure_reference`, default; session 8); 1.018 (1.024 over
+    // less its ambient reference (`bodies.pressure_reference`, default); 1.018 (1.024 over
     // 0.5–3 s) and 0.0025 with the raw pressure (`"none"`). With the fluid
     // cleared Δx/2 round the outline at the start (the earlier rule) the first layer stayed
     // ≈ 0.63 Δx off instead of Δx/2 and Fy was 7 % too high (1.072; 1.141 at L/Δx = 25, now 1.081).
@@ -686,8 +686,8 @@ fn a_light_fish_free_in_heave_and_yaw_stays_bounded_at_coarse_resolution() {
     // with the stage before's acceleration) the yaw runs away: measured here, max |θ| 2.54 rad,
     // |ω| 121 rad/s, |Fy| 8.7e4 N/m by t = 0.3 s (a `deltafish run` blows up at t = 0.036 s).
     // Implicit (the default with heave or yaw free) runs it: measured max |θ| 0.060 rad,
-    // |ω| 1.72 rad/s, |Fy| 21.8 N/m. (Until session 14,
-    // with the body's pressure force in the fluid's own form of eq. 10, the explicit loop already
+    // |ω| 1.72 rad/s, |Fy| 21.8 N/m. (With the
+    // body's pressure force in the fluid's own form, before a68f5ab, of eq. 10, the explicit loop already
     // ran away at L/Δx = 20, at t = 0.20 s here; with the sum form it runs 0.3 s there: max |θ|
     // 0.057 rad, |ω| 1.41 rad/s, |Fy| 12.9 N/m, measured.)
     for (coupling, bounded) in [("explicit", false), ("implicit", true)] {

@@ -192,7 +192,7 @@ fn a_fish_recording_holds_its_body_outline_particles_and_plots() {
 #[test]
 fn a_recording_shows_where_each_probe_samples() {
     // /probes/<name>: a point probe as a Points2D at `at`, a segment sensor as a
-    // LineStrips2D from `at` to `to`; static, drawn in every fluid view (README "Watching").
+    // LineStrips2D from `at` to `to`; static, drawn in every fluid view (docs/outputs.md, "Recording").
     let dir = tmp("probes");
     let rrd = dir.join("probes.rrd");
     let sets = ["time.t_end=0.004"].map(String::from);

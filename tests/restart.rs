@@ -104,7 +104,7 @@ fn the_fish_restarts_bit_for_bit() {
 fn a_fish_free_in_yaw_restarts_bit_for_bit() {
     // The rigid state of a turning body (centroid, heading, ω, α) goes through the checkpoint.
     // At L/Δx = 25: at 20, free in x, y and yaw at once, the explicit coupling of this light body
-    // runs away at t ≈ 0.02 s (README, "Recoil").
+    // runs away at t ≈ 0.02 s (docs/model.md, "Fluid–body coupling").
     restart_is_exact(
         "fish-yaw",
         "cases/fish.toml",

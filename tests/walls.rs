@@ -151,7 +151,7 @@ fn dam_break_classification_at_rest_and_during_the_run() {
 #[test]
 fn dam_break_front_against_koshizuka_oka_and_martin_moyce() {
     // Issue 4 asks for 5 %; measured (L/Δx = 40): 21.0 % (KO) and 19.6 % (MM) largest relative
-    // error, the front running ahead of both experiments from t√(2g/L) ≈ 1 on (README). With the
+    // error, the front running ahead of both experiments from t√(2g/L) ≈ 1 on (docs/validation/dam_break.md). With the
     // earlier wall form that never pulled, an instability at the toe kicked it further ahead
     // (30.0 % / 20.0 %) and round-off moved the KO figure by ±1.5 %. This test holds the
     // measured gap (< 24 %), so a regression shows; it does not meet the 5 % target.
@@ -196,12 +196,12 @@ fn dam_break_wall_pressure_against_de_courcy_2024() {
     // cases/dam_break.toml at its default H/Δx = 50, to t√(g/H) = 5.6. The pressure on the far
     // wall at three heights against the δ-SPH of De Courcy et al. (2024, CMAME 420:116700) at
     // H/Δx = 400, the mean of each probe over t√(g/H) ± 0.05 (the impact rings acoustically)
-    // at t√(g/H) = 3.0 … 5.5. Measured here (session 13), ours − theirs in ρ0 g H: at 0.010 H
+    // at t√(g/H) = 3.0 … 5.5. Measured here, ours − theirs in ρ0 g H: at 0.010 H
     // +0.02 … +0.09, at 0.100 H +0.05 … +0.13, at 0.267 H (P1) +0.02 … +0.05; H/Δx = 100 is
-    // within 0.04 of these (README). Tolerances: 0.15 near the floor (the probe's 2h half-disc
+    // within 0.04 of these (docs/validation/dam_break.md). Tolerances: 0.15 near the floor (the probe's 2h half-disc
     // there reaches 0.09 H up, where the pressure falls), 0.08 at P1. P1 stays below Buchner's
     // plateau (0.54) to 5.5 in this run (0.07 at 2.8, 0.25 at 3.4, asserted below those two): the
-    // issue's first peak (0.69 at 2.77) is not there (README).
+    // issue's first peak (0.69 at 2.77) is not there (docs/validation/dam_break.md).
     let (g, h) = (9.81f64, 0.6);
     let ts = (g / h).sqrt();
     let case = load("cases/dam_break.toml", &["time.t_end=1.385"]);
@@ -257,8 +257,7 @@ fn dam_break_wall_pressure_against_de_courcy_2024() {
     }
     assert!(window_mean("p1", 2.8) < 0.3 && window_mean("p1", 3.4) < 0.54);
     // `p1_shifted`: P1 as the δ-SPH validations that reproduce Buchner's first peak sample it, the
-    // mean over a 0.09 m sensor whose top is at P1's centre (README "P1 as the literature samples
-    // it"), against Marrone et al. (2011)'s P1 record. Measured (session 16), ours − theirs:
+    // mean over a 0.09 m sensor whose top is at P1's centre (docs/validation/dam_break.md), against Marrone et al. (2011)'s P1 record. Measured, ours − theirs:
     // −0.12, −0.09, −0.03, +0.07, +0.09, +0.11, +0.12 at t√(g/H) = 2.8 … 5.5 (H/Δx = 100: −0.08 …
     // +0.13). Tolerance 0.15. The first rise is there: 0.53 at 2.77, 0.59 at 2.9–3.0.
     let refs = wall_pressure_reference("marrone_2011", "");
@@ -433,7 +432,7 @@ fn a_held_gate_carries_the_columns_hydrostatic_thrust() {
     // ½ ρ0 g h² = 418.2 N/m (h = 0.292 m). The fluid is on one side only, so the force is summed
     // over the pressure as it is (`pressure_reference = "none"`); the default ambient reference
     // assumes fluid all round (measured with it: fx ≈ 0, fy = ρ0 g A = 59.4 N/m, the exact
-    // buoyancy it adds). Measured (session 16): 412.6, 415.0, 419.3, 417.6 N/m at t = 0.005 …
+    // buoyancy it adds). Measured: 412.6, 415.0, 419.3, 417.6 N/m at t = 0.005 …
     // 0.02 s (the start's sound rings ±1 %), mean −0.5 %; tolerance 2 %. The column stays put.
     let gate = r#"bodies=[{name="gate",shape="plate",length=0.4146,thickness=0.0146,head=[0.1533,0.40],heading=90.0,condition="free_slip",thin_body_cut=false,pressure_reference="none"}]"#;
     let case = load("cases/dam_break_column.toml", &["time.t_end=0.02", gate]);
