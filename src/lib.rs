@@ -14,6 +14,7 @@ pub mod diagnostics;
 pub mod domain;
 pub mod exact;
 pub mod explain;
+pub mod guard;
 pub mod integrator;
 pub mod kernel;
 pub mod math;

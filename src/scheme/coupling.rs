@@ -229,3 +229,84 @@ impl Solver {
         }
     }
 }
+
+/// The bodies' share of one step of the integrator's tableau: the rigid state ([x, y, φ] and
+/// its rates, `Body::dofs`) at the step's start, the running Runge–Kutta sums, and the
+/// weighted sum of the stages' forces (the step's mean force).
+#[derive(Clone, Default)]
+pub(crate) struct BodyStages {
+    start: Vec<([f64; 3], [f64; 3])>,
+    sum: Vec<([f64; 3], [f64; 3])>,
+    mean_force: Vec<BodyForce>,
+}
+
+impl Solver {
+    /// The right-hand side of a stage (`rhs`), then the fluid's force on every body (eqs.
+    /// 20–21) and the bodies' accelerations (eqs. 22–23): the paper's parallel staggered
+    /// coupling. Returns `rhs`'s largest |du/dt| and its particle.
+    pub fn evaluate(&mut self) -> (f64, usize) {
+        let r = self.rhs();
+        self.body_forces();
+        self.body_accelerations();
+        r
+    }
+
+    /// At a step's start: the rigid state the stages start from.
+    pub(crate) fn begin_body_stages(&mut self) {
+        let start: Vec<([f64; 3], [f64; 3])> = self
+            .bodies
+            .iter()
+            .map(|b| {
+                let (p, v, _) = b.dofs();
+                (p, v)
+            })
+            .collect();
+        self.work.bodies = BodyStages {
+            sum: start.clone(),
+            start,
+            mean_force: vec![BodyForce::default(); self.bodies.len()],
+        };
+    }
+
+    /// The rigid state of the stage at offset `c` (s) from the step's start: position and rate
+    /// advanced by c times the last stage's rates, the held degrees of freedom prescribed at
+    /// `t`, the ghosts placed there (with the acceleration of the stage before).
+    pub(crate) fn body_stage(&mut self, c: f64, t: f64) {
+        for (k, b) in self.bodies.iter_mut().enumerate() {
+            let (_, v, acc) = b.dofs();
+            let (p0, v0) = self.work.bodies.start[k];
+            b.set_dofs(
+                std::array::from_fn(|d| p0[d] + c * v[d]),
+                std::array::from_fn(|d| v0[d] + c * acc[d]),
+            );
+            b.prescribe(t);
+        }
+        self.place_bodies(t);
+    }
+
+    /// Add this stage's rates times `w` (s) to the running sums, and its force with the
+    /// tableau's weight `b`.
+    pub(crate) fn accumulate_body_stage(&mut self, w: f64, b: f64) {
+        let st = &mut self.work.bodies;
+        for (k, body) in self.bodies.iter().enumerate() {
+            let (_, v, acc) = body.dofs();
+            for d in 0..3 {
+                st.sum[k].0[d] += v[d] * w;
+                st.sum[k].1[d] += acc[d] * w;
+            }
+            st.mean_force[k].add_scaled(b, &body.force);
+        }
+    }
+
+    /// At a step's end (time `t`): the summed rigid state, the held degrees of freedom
+    /// prescribed, the step's mean force (`Body::step_force`), the ghosts placed.
+    pub(crate) fn end_body_stages(&mut self, t: f64) {
+        let st = std::mem::take(&mut self.work.bodies);
+        for (k, b) in self.bodies.iter_mut().enumerate() {
+            b.set_dofs(st.sum[k].0, st.sum[k].1);
+            b.prescribe(t);
+            b.step_force = st.mean_force[k];
+        }
+        self.place_bodies(t);
+    }
+}

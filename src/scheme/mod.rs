@@ -139,6 +139,7 @@ pub(crate) struct Work {
     shift: Vec<(M2, f64, V2, M2)>,
     normal: Vec<(V2, SurfaceClass)>,
     pub(crate) stage: StageCopies,
+    bodies: coupling::BodyStages,
 }
 
 /// The integrator's copies of the fluid state: at the start of the step (`x0`, `u0`, `r0`) and
