@@ -85,6 +85,9 @@ impl WendlandC2 {
     }
 
     /// dW/dr (1/m³), ≤ 0.
+    ///
+    /// Test oracle: the reference the fast form is tested against; not called by the solver.
+    #[doc(hidden)]
     pub fn dw_dr(&self, r: f64) -> f64 {
         -self.grad_factor(r) * r
     }

@@ -76,12 +76,6 @@ pub fn taylor_green(case: &Case) -> Option<TaylorGreen> {
     })
 }
 
-/// Fluid particles on a lattice at cell centres of each block, perturbed by U(−a, a)·Δx per
-/// coordinate from a seeded generator, with the initial flow's velocity and pressure.
-pub fn particles(case: &Case) -> Particles {
-    particles_and_bodies(case).0
-}
-
 /// The particles of a case and its bodies: fluid (minus what lies inside a body's outline or
 /// within `discretisation.body_clearance` of it), then wall ghosts, then each body's ghosts.
 pub fn particles_and_bodies(case: &Case) -> (Particles, Vec<Body>) {

@@ -29,9 +29,10 @@ fn periodic_unit() -> Domain {
     }
 }
 
+mod common;
+
 fn tg_case(sets: &[&str]) -> Case {
-    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    Case::load(std::path::Path::new("cases/taylor_green.toml"), &sets).unwrap()
+    common::load("cases/taylor_green.toml", sets)
 }
 
 #[test]

@@ -144,12 +144,8 @@ fn the_deformed_body_keeps_its_area() {
 
 // ---- The body in the fluid (issue 5, second part) ----
 
-use deltafish::case::Case;
-
-fn load(path: &str, sets: &[&str]) -> Case {
-    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    Case::load(std::path::Path::new(path), &sets).unwrap()
-}
+mod common;
+use common::load;
 
 /// Left and right mean fluid pressure (Pa) and the fluid particles on the wrong side of a plate
 /// at x = 0.2 m that started on the other.

@@ -20,11 +20,10 @@ impl Sink for Keep {
     }
 }
 
+mod common;
+
 fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("deltafish-rec-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::tmp("rec", name)
 }
 
 #[test]

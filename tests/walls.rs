@@ -1,14 +1,11 @@
 //! Walls and free surfaces (issue 4): fixed ghost particles, the hydrostatic tank, the dam
 //! break, and the free-surface classification.
 
-use deltafish::case::Case;
 use deltafish::particles::{Kind, SurfaceClass};
 use deltafish::run::{self, Options};
 
-fn load(path: &str, sets: &[&str]) -> Case {
-    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    Case::load(std::path::Path::new(path), &sets).unwrap()
-}
+mod common;
+use common::load;
 
 #[test]
 fn hydrostatic_tank_settles_to_rho_g_d() {

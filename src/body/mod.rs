@@ -404,6 +404,9 @@ impl Body {
 
     /// Angular momentum about the centroid of the body's mass points at time t (N m s/m),
     /// H = Σ m (r − r_c) × (v − v_c), from their lab velocities (a check of the yaw dynamics).
+    ///
+    /// Test oracle: the reference the fast form is tested against; not called by the solver.
+    #[doc(hidden)]
     pub fn angular_momentum(&self, t: f64) -> f64 {
         let m = self.mass / self.mass_pts.len().max(1) as f64;
         let pv: Vec<(V2, V2)> = self

@@ -410,6 +410,9 @@ impl NeighbourList {
 
 /// All j ≠ i with |r_j − r_i| < radius (minimum image), by brute force: the reference the cell
 /// list is tested against.
+///
+/// Test oracle: the reference the fast form is tested against; not called by the solver.
+#[doc(hidden)]
 pub fn brute_force(x: &[V2], domain: &Domain, radius: f64, i: usize) -> Vec<usize> {
     (0..x.len())
         .filter(|&j| j != i && domain.min_image(x[j] - x[i]).norm() < radius)

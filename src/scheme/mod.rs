@@ -319,11 +319,6 @@ impl Solver {
             .for_each(|(v, (m, r))| *v = m / r);
     }
 
-    /// B, L and λ of the fluid particles (eqs. 2–3); ghosts keep L = I, λ = 1.
-    fn renormalise(&mut self) {
-        self.moments(false);
-    }
-
     /// The moment pass: L and λ of the fluid (eqs. 2–3) and, with `gradient`, ⟨∇ρ⟩^L (eq. 8).
     fn moments(&mut self, gradient: bool) {
         let nf = self.parts.n_fluid;
@@ -432,7 +427,7 @@ impl Solver {
         let nf = self.parts.n_fluid;
         let h = self.params.h;
         match cfl_ma {
-            None => self.renormalise(),
+            None => self.moments(false),
             Some(c) => {
                 // B, L, λ and the raw Sun 2017 shift in one pair loop (the shift needs no λ), with
                 // ⟨∇u⟩^L for the optional Taylor correction.

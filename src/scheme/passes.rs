@@ -16,7 +16,7 @@ use crate::{M2, V2};
 /// F_ij and K μ π_ij (Pa) of the momentum equation (eqs. 10–12) between fluid particle i
 /// (pressure p_i, velocity u_i, taking eq. 10's sum form or not: `takes_sum_form`) and particle j at r_ji = d, |d| = r:
 /// fluid–fluid with the tensile switch, fluid–ghost with eq. 10 on the ghost's extrapolated
-/// pressure (`momentum::wall_pressure_term`) and, for no-slip, u*_g.
+/// pressure (`momentum::pressure_term_in`) and, for no-slip, u*_g.
 /// `rhs` and the tests' reference use it; `body_forces` shares its viscous term and eq. 10 (in
 /// the sum form for the pressure by default: `case::PressureForm`).
 #[allow(clippy::too_many_arguments)]
@@ -39,7 +39,7 @@ pub(super) fn momentum_pair_terms(
         )
     } else {
         (
-            momentum::wall_pressure_term(sum_form, p_i, parts.p[j]),
+            momentum::pressure_term_in(sum_form, p_i, parts.p[j]),
             ghost_viscous_term(parts, k_mu, u_i, j, d, r),
         )
     }
@@ -155,7 +155,7 @@ impl<const V: usize> block::PairPass for RhsPass<'_, V> {
                 vecs,
                 blk,
                 |j, d, r, f| {
-                    // Ghosts: divergence, and momentum with `wall_pressure_term` and u*_g; no
+                    // Ghosts: divergence, and momentum with eq. 10 on the ghost pressure and u*_g; no
                     // δ-diffusion (ghosts carry the extrapolated, hydrostatically consistent density).
                     let gw = d * f;
                     gdiv += continuity::divergence_pair(parts.u[j] - ui, gw, vol[j]);

@@ -30,6 +30,10 @@ impl Diffusion {
     }
 
     /// ψ_ij (kg/m³).
+    ///
+    /// Test oracle: the one-pair-at-a-time form the fused pass in `scheme::passes` is tested
+    /// against (to 1e-12); the solver runs the fused form.
+    #[doc(hidden)]
     #[inline(always)]
     pub fn psi(self, rho_i: f64, rho_j: f64, grad_i: V2, grad_j: V2, r_ji: V2) -> f64 {
         match self {
@@ -46,6 +50,10 @@ pub fn divergence_pair(u_ji: V2, grad_w: V2, v_j: f64) -> f64 {
 }
 
 /// One pair's share of the diffusive sum Σ_j ψ_ij F V_j; multiply the sum by δ h c0.
+///
+/// Test oracle: the one-pair-at-a-time form the fused pass in `scheme::passes` is tested
+/// against (to 1e-12); the solver runs the fused form.
+#[doc(hidden)]
 #[inline(always)]
 pub fn diffusion_pair(psi: f64, f: f64, v_j: f64) -> f64 {
     psi * f * v_j

@@ -17,7 +17,10 @@ pub const K_VISCOUS: f64 = 8.0;
 /// F_ij (Pa) in the given form of eq. 10: −(p_j + p_i) (sum) or −(p_j − p_i) (difference); which
 /// form particle i takes is `sum_form` (the tensile switch) or, with a body near,
 /// `scheme::takes_sum_form`. The body force applies it to pressures less a reference
-/// (`Solver::body_forces`).
+/// (`Solver::body_forces`). Between a fluid particle and a wall or body ghost g it is the same,
+/// with the ghost's extrapolated pressure p_g (eq. 19): the wall is seen as the fluid it stands
+/// for, hydrostatically consistent, and may pull as well as push (walls that only push fed an
+/// instability at a dam-break toe: docs/validation/walls.md, "Tried").
 #[inline(always)]
 pub fn pressure_term_in(sum_form: bool, p_i: f64, p_j: f64) -> f64 {
     if sum_form {
@@ -31,26 +34,6 @@ pub fn pressure_term_in(sum_form: bool, p_i: f64, p_j: f64) -> f64 {
 #[inline(always)]
 pub fn sum_form(p_i: f64, interior: bool) -> bool {
     p_i >= 0.0 || !interior
-}
-
-/// F_ig between a fluid particle i and a wall or body ghost g (Pa): eq. 10 as between two fluid
-/// particles, with the ghost's extrapolated pressure p_g (eq. 19) — the sum form −(p_g + p_i),
-/// or −(p_g − p_i) for an interior particle in tension — so the wall is seen as the fluid it
-/// stands for, hydrostatically consistent, and may pull as well as push.
-/// Measured on `dam_break_column` (L/Δx = 40) against the earlier "push, never pull" form
-/// −(max(p_g, 0) + max(p_i, 0)): that clipping fed an instability that grew exponentially at the
-/// surge toe and at the contact line on the left wall (toe pressures doubling every ≈ 0.01 s to
-/// ±50 kPa by t = 0.16 s, where ρ0 g 2L = 2.9 kPa), kicked the toe ahead (front error vs
-/// Koshizuka & Oka 30 % → 21 % with this form) and made the C&L impact at P1 ring at 17.6 ρ0 g H
-/// (6.6 with this form and the walls' normal part). A wall that can pull holds a film whose
-/// ghosts say it is supported: hence only the wall-normal part of the body force in the walls'
-/// extrapolation (`wall::normal_part`). Measured alternatives (before that fix): clipping only
-/// p_i at and near the surface, −(p_g + max(p_i, 0)), left the toe noisy (3 kPa) and the front
-/// 23 % ahead; no pull at and near the surface, −max(p_g + p_i, 0), let the contact line on the
-/// left wall go unstable (74 kPa by t = 0.2 s).
-#[inline(always)]
-pub fn wall_pressure_term(sum_form: bool, p_i: f64, p_g: f64) -> f64 {
-    pressure_term_in(sum_form, p_i, p_g)
 }
 
 /// π_ij = u_ji·r_ji/|r_ji|² (1/s), eq. 12.

@@ -45,6 +45,10 @@ impl MomentSum {
 }
 
 /// B_i (eq. 2). `vol[j]` = m_j/ρ_j (m²).
+///
+/// Test oracle: the one-pair-at-a-time form the fused pass in `scheme::passes` is tested
+/// against (to 1e-12); the solver runs the fused form.
+#[doc(hidden)]
 #[inline]
 pub fn moment_matrix(ctx: &PairCtx, vol: &[f64], i: usize, nbrs: &[u32]) -> M2 {
     let mut b = MomentSum::default();
@@ -55,6 +59,10 @@ pub fn moment_matrix(ctx: &PairCtx, vol: &[f64], i: usize, nbrs: &[u32]) -> M2 {
 /// B_i and, in the same pair loop, the raw gradient Σ_j (f_j − f_i) ∇_iW_ij V_j of a scalar f;
 /// the renormalised gradient (eq. 8) is then L_i times the raw one, since L_i does not depend
 /// on j.
+///
+/// Test oracle: the one-pair-at-a-time form the fused pass in `scheme::passes` is tested
+/// against (to 1e-12); the solver runs the fused form.
+#[doc(hidden)]
 #[inline]
 pub fn moment_matrix_and_gradient(ctx: &PairCtx, vol: &[f64], f: &[f64], i: usize, nbrs: &[u32]) -> (M2, V2) {
     let mut b = MomentSum::default();
@@ -84,6 +92,10 @@ pub fn correction(b: &M2) -> (M2, f64) {
 /// ⟨∇f⟩_i^L = Σ_j (f_j − f_i) L_i ∇_iW_ij V_j (model.md eq. 18 for f = λ; eq. 8 has the same form
 /// for ρ, computed fused with B in `moment_matrix_and_gradient`). Ghosts (λ = 1 by convention)
 /// are left out: they would tilt the normals of the fluid beside a wall.
+///
+/// Test oracle: the one-pair-at-a-time form the fused pass in `scheme::passes` is tested
+/// against (to 1e-12); the solver runs the fused form.
+#[doc(hidden)]
 #[inline]
 pub fn gradient_over(ctx: &PairCtx, vol: &[f64], f: &[f64], l_i: &M2, i: usize, nbrs: &[u32], n_only: usize) -> V2 {
     let fi = f[i];

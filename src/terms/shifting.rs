@@ -108,6 +108,10 @@ pub struct Sun2017 {
 impl Sun2017 {
     /// One pair's share [1 + R (W_ij/W(Δx))ⁿ] ∇_iW_ij m_j/(ρ_i + ρ_j) (1/m); the sum is
     /// multiplied by −(U_max Δt/h)(2h)².
+    ///
+    /// Test oracle: the one-pair-at-a-time form the fused pass in `scheme::passes` is tested
+    /// against (to 1e-12); the solver runs the fused form.
+    #[doc(hidden)]
     #[inline(always)]
     pub fn pair(&self, w_ij: f64, grad_w: V2, m_j: f64, rho_i: f64, rho_j: f64) -> V2 {
         let ratio = w_ij / self.w_dx;
