@@ -76,6 +76,30 @@ pub struct Case {
     pub notes: Notes,
 }
 
+/// What a case derives from its fields (`Case::derived`), in one place: the kernel's scales,
+/// the sound speed, the flow's numbers and the time step's bounds at U_ref.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Derived {
+    /// Initial particle spacing Δx (m).
+    pub dx: f64,
+    /// Smoothing length h = `discretisation.h_over_dx` Δx (m).
+    pub h: f64,
+    /// Kernel support radius 2h (m).
+    pub support: f64,
+    /// Sound speed c0 = `fluid.c0_factor` U_ref (m/s).
+    pub c0: f64,
+    /// Ghost layers that fill the support behind a wall, ⌈2h/Δx⌉ (–).
+    pub layers: usize,
+    /// Mach number U_ref/c0 (–).
+    pub mach: f64,
+    /// Reynolds number U_ref L_ref/ν (–; infinite without viscosity).
+    pub reynolds: f64,
+    /// The acoustic bound on Δt at U_ref, CFL h/(c0 + U_ref) (s).
+    pub dt_acoustic: f64,
+    /// The viscous bound on Δt, 0.125 h²/ν (s; infinite without viscosity).
+    pub dt_viscous: f64,
+}
+
 /// Notes made while loading a case: never part of its meaning, so always equal.
 #[derive(Clone, Debug, Default)]
 pub struct Notes(pub Vec<String>);
@@ -998,6 +1022,29 @@ impl Case {
         self.fluid.l_ref.unwrap_or(self.domain.max[0] - self.domain.min[0])
     }
 
+    /// The quantities the case derives from its fields, computed here once.
+    pub fn derived(&self) -> Derived {
+        let dx = self.discretisation.dx;
+        let h = self.discretisation.h_over_dx * dx;
+        let c0 = self.c0();
+        let nu = self.fluid.nu;
+        Derived {
+            dx,
+            h,
+            support: 2.0 * h,
+            c0,
+            layers: (2.0 * self.discretisation.h_over_dx - 1e-9).ceil().max(1.0) as usize,
+            mach: self.fluid.u_ref / c0,
+            reynolds: if nu > 0.0 {
+                self.fluid.u_ref * self.l_ref() / nu
+            } else {
+                f64::INFINITY
+            },
+            dt_acoustic: self.cfl() * h / (c0 + self.fluid.u_ref),
+            dt_viscous: if nu > 0.0 { 0.125 * h * h / nu } else { f64::INFINITY },
+        }
+    }
+
     /// Speed of sound c0 (m/s).
     pub fn c0(&self) -> f64 {
         self.fluid.c0_factor * self.fluid.u_ref
@@ -1138,7 +1185,7 @@ impl Case {
         }
         nonneg("discretisation.skin", self.discretisation.skin, "fraction of h")?;
         let size = [d.max[0] - d.min[0], d.max[1] - d.min[1]];
-        let support = 2.0 * self.discretisation.h_over_dx * dx;
+        let support = self.derived().support;
         for (extent, periodic) in size.into_iter().zip(d.periodic) {
             if extent / dx < 2.0 {
                 return Err(err(
@@ -1225,13 +1272,11 @@ impl Case {
             return Err(err("initial.u0", self.initial.u0, "must be a finite number (m/s)"));
         }
         // Step budget: the acoustic limit alone gives a lower bound on the steps.
-        let h = self.discretisation.h_over_dx * dx;
-        let dt_ac = self.cfl() * h / (self.c0() + self.fluid.u_ref);
-        let dt_visc = if self.fluid.nu > 0.0 {
-            0.125 * h * h / self.fluid.nu
-        } else {
-            f64::INFINITY
-        };
+        let Derived {
+            dt_acoustic: dt_ac,
+            dt_viscous: dt_visc,
+            ..
+        } = self.derived();
         let steps = self.time.t_end / dt_ac.min(dt_visc);
         if steps > self.time.max_steps as f64 {
             return Err(err(

@@ -66,16 +66,17 @@ pub fn derived(case: &Case) -> serde_json::Value {
             "bodies": near,
         })
     });
+    let d = case.derived();
     let (dt, limit) = crate::timestep::stable_dt(p.cfl, p.h, p.eos.c0, case.fluid.u_ref, p.nu, g);
     json!({
         "n_fluid": parts.n_fluid,
         "n_ghost": parts.len() - parts.n_fluid,
-        "dx_m": p.dx,
-        "h_m": p.h,
-        "support_radius_m": p.kernel.support(),
-        "c0_m_per_s": p.eos.c0,
-        "mach": case.fluid.u_ref / p.eos.c0,
-        "reynolds": if p.nu > 0.0 { case.fluid.u_ref * case.l_ref() / p.nu } else { f64::INFINITY },
+        "dx_m": d.dx,
+        "h_m": d.h,
+        "support_radius_m": d.support,
+        "c0_m_per_s": d.c0,
+        "mach": d.mach,
+        "reynolds": d.reynolds,
         "l_ref_m": case.l_ref(),
         "cfl": p.cfl,
         "dt_s": dt,

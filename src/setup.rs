@@ -5,7 +5,9 @@ use crate::body::naca::Naca;
 use crate::body::options::{Coupling, Dof, PressureForm, PressureReference, TailGhosts};
 use crate::body::{column, fill_columns, Body, BodyForce, Inertia};
 use crate::case::BodyCfg;
-use crate::case::{err, Case, CaseError, Flow, LoadError, NearBodyForm, Shape, Side, TensileSwitch, WallCondition};
+use crate::case::{
+    err, Case, CaseError, Derived, Flow, LoadError, NearBodyForm, Shape, Side, TensileSwitch, WallCondition,
+};
 use crate::domain::Domain;
 use crate::exact::TaylorGreen;
 use crate::kernel::WendlandC2;
@@ -26,8 +28,7 @@ pub fn domain(case: &Case) -> Domain {
 }
 
 pub fn params(case: &Case) -> Params {
-    let dx = case.discretisation.dx;
-    let h = case.discretisation.h_over_dx * dx;
+    let Derived { dx, h, .. } = case.derived();
     let kernel = WendlandC2::new(h);
     let s = &case.scheme;
     Params {
@@ -84,7 +85,7 @@ pub fn particles_and_bodies(case: &Case) -> (Particles, Vec<Body>) {
     let mut bodies: Vec<Body> = case
         .bodies
         .iter()
-        .map(|b| body(b, case.fluid.rho0, dx, 2.0 * case.discretisation.h_over_dx * dx))
+        .map(|b| body(b, case.fluid.rho0, dx, case.derived().support))
         .collect();
     let mut parts = Particles::default();
     let ghosts: Vec<Vec<(V2, V2, V2)>> = bodies
@@ -170,7 +171,7 @@ fn fluid_particles(case: &Case) -> Particles {
 
 /// Layers of ghost particles behind a wall: enough to fill the kernel support 2h.
 pub fn wall_layers(case: &Case) -> usize {
-    (2.0 * case.discretisation.h_over_dx - 1e-9).ceil().max(1.0) as usize
+    case.derived().layers
 }
 
 /// Append the fixed ghost particles of the case's walls (model.md eq. 19) on lattices of
@@ -253,7 +254,7 @@ pub fn build(case: &Case) -> Solver {
 pub fn check(case: &Case) -> Result<(), CaseError> {
     let d = &case.domain;
     let dx = case.discretisation.dx;
-    let support = 2.0 * case.discretisation.h_over_dx * dx;
+    let support = case.derived().support;
     for (b, body) in case.bodies.iter().enumerate() {
         let f = |k: &str| format!("bodies[{b}].{k}");
         // The body's swept box, with the kernel support around it, must stay off the walls.
