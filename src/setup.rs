@@ -2,7 +2,7 @@
 
 use crate::body::fish::Undulation;
 use crate::body::naca::Naca;
-use crate::body::options::{Coupling, Dof, PressureForm, PressureReference, TailGhosts};
+use crate::body::options::{Coupling, Dof};
 use crate::body::{column, fill_columns, Body, BodyForce, Inertia};
 use crate::case::BodyCfg;
 use crate::case::{
@@ -435,7 +435,7 @@ pub fn body(c: &BodyCfg, rho0: f64, dx: f64, support: f64) -> Body {
         no_slip: c.condition == WallCondition::NoSlip,
         x_cut,
         x_cut_end,
-        tail_own_side: c.tail_ghosts == TailGhosts::OwnSide,
+        tail_ghosts: c.tail_ghosts,
         x: x0,
         v: V2::zeros(),
         a: V2::zeros(),
@@ -445,13 +445,16 @@ pub fn body(c: &BodyCfg, rho0: f64, dx: f64, support: f64) -> Body {
         force: BodyForce::default(),
         step_force: BodyForce::default(),
         centroid: x0,
-        implicit: match c.coupling {
-            Some(k) => k == Coupling::Implicit,
-            None => c.free.contains(&Dof::Y) || c.free.contains(&Dof::Yaw),
-        },
+        coupling: c
+            .coupling
+            .unwrap_or(if c.free.contains(&Dof::Y) || c.free.contains(&Dof::Yaw) {
+                Coupling::Implicit
+            } else {
+                Coupling::Explicit
+            }),
         jac: [[0.0; 3]; 3],
-        ambient_reference: c.pressure_reference == PressureReference::Ambient,
-        sum_form_force: c.pressure_form == PressureForm::Sum,
+        pressure_reference: c.pressure_reference,
+        pressure_form: c.pressure_form,
     };
     b.inertia = b.inertia_at(0.0);
     b.rc0 = b.x0 + b.to_lab_vec(b.inertia.qc[0]);

@@ -28,6 +28,7 @@ pub mod options;
 use crate::V2;
 use fish::Undulation;
 use naca::Naca;
+use options::{Coupling, PressureForm, PressureReference, TailGhosts};
 use std::f64::consts::PI;
 
 /// Force, torque and power of the fluid on a body at the last right-hand side.
@@ -119,8 +120,8 @@ pub struct Body {
     /// Where the cut ends (m, ≤ L; `bodies.thin_body_cut_to`): aft of it the body is one fill
     /// seen from both sides.
     pub x_cut_end: f64,
-    /// Fluid behind the tail sees its own side's ghosts (`bodies.tail_ghosts = "own_side"`).
-    pub tail_own_side: bool,
+    /// What fluid behind the tail sees of the per-side ghosts (`bodies.tail_ghosts`).
+    pub tail_ghosts: TailGhosts,
     /// Head position X (m), velocity V (m/s), acceleration A (m/s²) of the body frame.
     pub x: V2,
     pub v: V2,
@@ -139,18 +140,19 @@ pub struct Body {
     pub step_force: BodyForce,
     /// Centroid of the deformed body in the lab (m), for the torque (= `rc`).
     pub centroid: V2,
-    /// Solve the free degrees of freedom with `jac` (`bodies.coupling = "implicit"`).
-    pub implicit: bool,
+    /// How the free degrees of freedom couple to the ghosts' pressure (`bodies.coupling`;
+    /// `Implicit` solves them with `jac`).
+    pub coupling: Coupling,
     /// K = ∂[F_x, F_y, T]/∂[a_x, a_y, α] at the last right-hand side (kg/m, kg, kg m/m): how the
     /// fluid's force and torque on the body move with the accelerations its ghosts are placed
-    /// with, through the ghosts' extrapolated pressure (eq. 19). Filled only when `implicit`.
+    /// with, through the ghosts' extrapolated pressure (eq. 19). Filled only with implicit coupling.
     pub jac: [[f64; 3]; 3],
-    /// Sum the force over the pressure less the ambient reference round the body and add the
-    /// reference's exact force (`bodies.pressure_reference = "ambient"`).
-    pub ambient_reference: bool,
-    /// The pressure force takes eq. 10's sum form for every pair (`bodies.pressure_form = "sum"`),
-    /// else the fluid particle's own form.
-    pub sum_form_force: bool,
+    /// The pressure the force is summed over (`bodies.pressure_reference`): `Ambient` takes the
+    /// reference round the body out and adds its exact force.
+    pub pressure_reference: PressureReference,
+    /// The form of eq. 10 in the pressure force (`bodies.pressure_form`): `Sum` for every pair,
+    /// or the fluid particle's own form.
+    pub pressure_form: PressureForm,
 }
 
 /// Mass distribution of the deformed shape in the body frame at one time, from the body's
@@ -280,7 +282,7 @@ impl Body {
     /// rows of M a = M g + F(a) + … are solved for a; the force and torque kept for the series are
     /// F(a), the ones that move the body.
     pub fn accelerate(&mut self, g: V2) {
-        if self.implicit && self.free.iter().any(|&f| f) && self.accelerate_implicit(g) {
+        if self.coupling == Coupling::Implicit && self.free.iter().any(|&f| f) && self.accelerate_implicit(g) {
             return;
         }
         let lin = g + self.force.f / self.mass;
@@ -575,7 +577,7 @@ impl Body {
         let qb = self.to_body(b);
         let l = self.length;
         let x0 = self.x_cut;
-        if self.tail_own_side {
+        if self.tail_ghosts == TailGhosts::OwnSide {
             let (fa, fb) = (sa == 0 && qa.x > l, sb == 0 && qb.x > l);
             if fa && fb {
                 return false;

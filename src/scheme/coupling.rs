@@ -2,6 +2,7 @@
 //! the fluid on each body, the bodies' accelerations, and the domain faces a body must not pass.
 
 use super::*;
+use crate::body::options::{Coupling, PressureForm, PressureReference};
 use crate::body::{Body, BodyForce};
 use crate::particles::Particles;
 use crate::terms::momentum::{self, K_VISCOUS};
@@ -132,15 +133,16 @@ impl Solver {
             let (first, length) = (body.first, body.length);
             let mat = &body.mat;
             let rc = body.centroid;
-            let implicit = body.implicit;
-            let sum_form_force = body.sum_form_force;
+            let implicit = body.coupling == Coupling::Implicit;
+            let sum_form_force = body.pressure_form == PressureForm::Sum;
             // p̂(x) = a + ρ0 g·(x − r_c) (`PressureReference::Ambient`), else 0.
-            let pg = if body.ambient_reference {
+            let ambient = body.pressure_reference == PressureReference::Ambient;
+            let pg = if ambient {
                 self.params.gravity * self.params.eos.rho0
             } else {
                 V2::zeros()
             };
-            let pa = if body.ambient_reference {
+            let pa = if ambient {
                 ambient_pressure(parts, vol, body, self.params.kernel.support(), pg)
             } else {
                 0.0
