@@ -75,3 +75,43 @@ impl std::ops::AddAssign for F4 {
         *self = *self + o;
     }
 }
+
+impl std::ops::Neg for F4 {
+    type Output = F4;
+    #[inline(always)]
+    fn neg(self) -> F4 {
+        F4(self.0.map(|v| -v))
+    }
+}
+
+/// The arithmetic a pair term is written in, once: for one pair (`f64`, the ghost and body
+/// paths and the tests' pairwise sums) or for four at a time (`F4`, the fused passes). Each
+/// operation is the same IEEE operation lane by lane, so both give the same bits per pair.
+pub trait Lanes:
+    Copy
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::Div<Output = Self>
+    + std::ops::Neg<Output = Self>
+    + std::ops::Add<f64, Output = Self>
+    + std::ops::Sub<f64, Output = Self>
+    + std::ops::Mul<f64, Output = Self>
+{
+    /// x^n, lane by lane.
+    fn powi(self, n: i32) -> Self;
+}
+
+impl Lanes for f64 {
+    #[inline(always)]
+    fn powi(self, n: i32) -> f64 {
+        f64::powi(self, n)
+    }
+}
+
+impl Lanes for F4 {
+    #[inline(always)]
+    fn powi(self, n: i32) -> F4 {
+        F4(self.0.map(|x| x.powi(n)))
+    }
+}

@@ -71,8 +71,8 @@ pub(super) fn ghost_viscous_term(parts: &Particles, k_mu: f64, u_i: V2, j: usize
 /// The fluid neighbours' share of the right-hand side of fluid particle i, one gathered block
 /// (`S` = [V_j, p_j, ρ_j], `V` = [u_j] or [u_j, ⟨∇ρ⟩_j^L] for Antuono's ψ): lane sums of
 /// Σ u_ji·∇_iW_ij V_j (eq. 4), Σ ψ_ij F V_j (eqs. 5–7) and Σ [F_ij + K μ π_ij] ∇_iW_ij V_j
-/// (eqs. 9–12) with F_ij = −(p_j + s_p). The same terms as `continuity::divergence_pair`,
-/// `Diffusion::psi`, `momentum::pair`; `tests` check the two forms agree.
+/// (eqs. 9–12) with F_ij = −(p_j + s_p): the term functions of `continuity` and `momentum`
+/// on four pairs at a time; `tests` check them against the same functions one pair at a time.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(super) fn rhs_fluid_block<const V: usize>(
@@ -85,22 +85,25 @@ pub(super) fn rhs_fluid_block<const V: usize>(
     k_mu: f64,
     acc: &mut [F4; 4],
 ) {
+    let s = |x: f64| F4::splat(x);
+    let (rhoi, s_p, k_mu) = (s(rhoi), s(s_p), s(k_mu));
     let mut c = 0;
     while c < b.n {
         let (dx, dy, r2) = (F4::at(&b.dx, c), F4::at(&b.dy, c), F4::at(&b.r2, c));
         let (vol, p, rho) = (F4::at(&b.s[0], c), F4::at(&b.s[1], c), F4::at(&b.s[2], c));
         let f = kernel.grad_factor4(r2.sqrt());
         let (gx, gy) = (dx * f, dy * f);
-        let (ujx, ujy) = (F4::at(&b.vx[0], c) - ui.x, F4::at(&b.vy[0], c) - ui.y);
-        acc[0] += (ujx * gx + ujy * gy) * vol;
-        let mut psi = (rho - rhoi) * 2.0;
-        if V == 2 {
-            let (gx_j, gy_j) = (F4::at(&b.vx[V - 1], c), F4::at(&b.vy[V - 1], c));
-            psi = psi - ((gx_j + gi.x) * dx + (gy_j + gi.y) * dy);
-        }
-        acc[1] += psi * f * vol;
-        let visc = (ujx * dx + ujy * dy) * k_mu / r2;
-        let m = (visc - (p + s_p)) * vol;
+        let u_ji = [F4::at(&b.vx[0], c) - ui.x, F4::at(&b.vy[0], c) - ui.y];
+        acc[0] += continuity::divergence(u_ji, [gx, gy], vol);
+        let psi = if V == 2 {
+            let grad_j = [F4::at(&b.vx[V - 1], c), F4::at(&b.vy[V - 1], c)];
+            continuity::psi_antuono(rho, rhoi, grad_j, [s(gi.x), s(gi.y)], [dx, dy])
+        } else {
+            continuity::psi_molteni_colagrossi(rho, rhoi)
+        };
+        acc[1] += continuity::diffusion(psi, f, vol);
+        let visc = momentum::viscous(u_ji, [dx, dy], k_mu, r2);
+        let m = momentum::pair_weight(momentum::pressure_term(p, s_p), visc, vol);
         acc[2] += gx * m;
         acc[3] += gy * m;
         c += LANES;
@@ -158,9 +161,10 @@ impl<const V: usize> block::PairPass for RhsPass<'_, V> {
                     // Ghosts: divergence, and momentum with eq. 10 on the ghost pressure and u*_g; no
                     // δ-diffusion (ghosts carry the extrapolated, hydrostatically consistent density).
                     let gw = d * f;
-                    gdiv += continuity::divergence_pair(parts.u[j] - ui, gw, vol[j]);
+                    let u_ji = parts.u[j] - ui;
+                    gdiv += continuity::divergence([u_ji.x, u_ji.y], [gw.x, gw.y], vol[j]);
                     let (f_ij, visc) = momentum_pair_terms(parts, nf, k_mu, pi, ui, sum_form, j, d, r);
-                    gacc += momentum::pair(f_ij, visc, gw, vol[j]);
+                    gacc += gw * momentum::pair_weight(f_ij, visc, vol[j]);
                 },
             );
             rhs_fluid_block(blk, kernel, ui, rhoi, gi, s_p, k_mu, &mut acc);
@@ -198,8 +202,7 @@ impl<const V: usize> block::PairPass for ShiftPass<'_, V> {
     #[inline(always)]
     fn particle(&self, blk: &mut Self::Scratch, i: usize, nb: crate::pairs::neighbours::Nbrs) -> Self::Out {
         let (ctx, p, vecs, sun, kernel) = (&self.ctx, self.parts, self.vecs, &self.sun, self.ctx.kernel);
-        let (rhoi, ui) = (p.rho[i], p.u[i]);
-        let inv_wdx = 1.0 / sun.w_dx;
+        let (rhoi, ui) = (F4::splat(p.rho[i]), p.u[i]);
         let mut a = [F4::default(); 9];
         for run in block::runs(nb) {
             block::fill(
@@ -221,27 +224,21 @@ impl<const V: usize> block::PairPass for ShiftPass<'_, V> {
                 let r = F4::at(&b.r2, c).sqrt();
                 let f = kernel.grad_factor4(r);
                 let wv = f * v;
-                a[0] += dx * dx * wv;
-                a[1] += dx * dy * wv;
-                a[2] += dy * dy * wv;
-                // (W/W(Δx))ⁿ; n = 4 (the default) by two squarings, the bits of powi(4) without its
-                // library call.
-                let ratio = kernel.w4(r) * inv_wdx;
-                let pw = if sun.n == 4 {
-                    (ratio * ratio) * (ratio * ratio)
-                } else {
-                    F4(ratio.0.map(|x| x.powi(sun.n)))
-                };
-                let k = f * (pw * sun.r + 1.0) * m / (rho + rhoi);
+                let bm = renorm::moment_pair([dx, dy], wv);
+                a[0] += bm[0];
+                a[1] += bm[1];
+                a[2] += bm[2];
+                let k = sun.pair_weight(f, kernel.w4(r), m, rho, rhoi);
                 a[3] += dx * k;
                 a[4] += dy * k;
                 if V == 1 {
                     let t = wv * F4::at(&b.fluid, c);
-                    let (ujx, ujy) = (F4::at(&b.vx[0], c) - ui.x, F4::at(&b.vy[0], c) - ui.y);
-                    a[5] += ujx * dx * t;
-                    a[6] += ujx * dy * t;
-                    a[7] += ujy * dx * t;
-                    a[8] += ujy * dy * t;
+                    let u_ji = [F4::at(&b.vx[0], c) - ui.x, F4::at(&b.vy[0], c) - ui.y];
+                    let gu = vorticity::velocity_gradient_pair(u_ji, [dx, dy], t);
+                    a[5] += gu[0];
+                    a[6] += gu[1];
+                    a[7] += gu[2];
+                    a[8] += gu[3];
                 }
                 c += LANES;
             }
@@ -274,7 +271,7 @@ impl block::PairPass for MomentPass<'_> {
     #[inline(always)]
     fn particle(&self, blk: &mut Self::Scratch, i: usize, nb: crate::pairs::neighbours::Nbrs) -> Self::Out {
         let kernel = self.ctx.kernel;
-        let rho_i = self.rho[i];
+        let rho_i = F4::splat(self.rho[i]);
         let mut a = [F4::default(); 5];
         for run in block::runs(nb) {
             block::fill(
@@ -293,12 +290,13 @@ impl block::PairPass for MomentPass<'_> {
             while c < b.n {
                 let (dx, dy) = (F4::at(&b.dx, c), F4::at(&b.dy, c));
                 let w = kernel.grad_factor4(F4::at(&b.r2, c).sqrt()) * F4::at(&b.s[0], c);
-                a[0] += dx * dx * w;
-                a[1] += dx * dy * w;
-                a[2] += dy * dy * w;
-                let g = (F4::at(&b.s[1], c) - rho_i) * w;
-                a[3] += dx * g;
-                a[4] += dy * g;
+                let bm = renorm::moment_pair([dx, dy], w);
+                a[0] += bm[0];
+                a[1] += bm[1];
+                a[2] += bm[2];
+                let g = renorm::density_gradient_pair([dx, dy], F4::at(&b.s[1], c), rho_i, w);
+                a[3] += g[0];
+                a[4] += g[1];
                 c += LANES;
             }
         }
@@ -333,7 +331,7 @@ impl block::PairPass for NormalPass<'_> {
         let nf = parts.n_fluid;
         let kernel = ctx.kernel;
         // ∇λ over the fluid only (eq. 18): ghosts carry no λ of their own.
-        let lam_i = parts.lambda[i];
+        let lam_i = F4::splat(parts.lambda[i]);
         let mut g = [F4::default(); 2];
         for run in block::runs(nb) {
             block::fill(
@@ -350,10 +348,11 @@ impl block::PairPass for NormalPass<'_> {
             let b = &**blk;
             let mut c = 0;
             while c < b.n {
-                let w =
-                    kernel.grad_factor4(F4::at(&b.r2, c).sqrt()) * (F4::at(&b.s[1], c) - lam_i) * F4::at(&b.s[0], c);
-                g[0] += F4::at(&b.dx, c) * w;
-                g[1] += F4::at(&b.dy, c) * w;
+                let f = kernel.grad_factor4(F4::at(&b.r2, c).sqrt());
+                let r_ji = [F4::at(&b.dx, c), F4::at(&b.dy, c)];
+                let gl = shifting::lambda_gradient_pair(r_ji, F4::at(&b.s[1], c), lam_i, f, F4::at(&b.s[0], c));
+                g[0] += gl[0];
+                g[1] += gl[1];
                 c += LANES;
             }
         }

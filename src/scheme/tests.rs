@@ -30,13 +30,14 @@ fn rhs_reference(s: &Solver) -> (Vec<f64>, Vec<f64>) {
         let (mut div, mut diff, mut acc) = (0.0, 0.0, V2::zeros());
         ctx.pairs(i, s.nl.of(i), |j, d, r, f| {
             let gw = d * f;
-            div += continuity::divergence_pair(parts.u[j] - ui, gw, vol[j]);
+            let u_ji = parts.u[j] - ui;
+            div += continuity::divergence([u_ji.x, u_ji.y], [gw.x, gw.y], vol[j]);
             if j < nf {
                 let psi = p.diffusion.psi(rhoi, parts.rho[j], gi, parts.grad_rho[j], d);
                 diff += continuity::diffusion_pair(psi, f, vol[j]);
             }
             let (f_ij, visc) = momentum_pair_terms(parts, nf, k_mu, pi, ui, sum_form, j, d, r);
-            acc += momentum::pair(f_ij, visc, gw, vol[j]);
+            acc += gw * momentum::pair_weight(f_ij, visc, vol[j]);
         });
         drho[i] = -rhoi * div + p.delta * p.h * p.eos.c0 * diff;
         let a = acc / rhoi + p.gravity;

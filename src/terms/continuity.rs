@@ -4,6 +4,7 @@
 //! Dρ_i/Dt = −ρ_i Σ_j u_ji·∇_iW_ij V_j + δ h c0 Σ_j ψ_ij (r_ji·∇_iW_ij)/|r_ji|² V_j (kg/m³/s).
 //! With ∇_iW_ij = F r_ji the diffusive factor (r_ji·∇_iW_ij)/|r_ji|² is just F.
 
+use crate::math::Lanes;
 use crate::V2;
 use serde::{Deserialize, Serialize};
 
@@ -43,12 +44,6 @@ impl Diffusion {
     }
 }
 
-/// One pair's share of Σ_j u_ji·∇_iW_ij V_j (1/s); multiply the sum by −ρ_i.
-#[inline(always)]
-pub fn divergence_pair(u_ji: V2, grad_w: V2, v_j: f64) -> f64 {
-    u_ji.dot(&grad_w) * v_j
-}
-
 /// One pair's share of the diffusive sum Σ_j ψ_ij F V_j; multiply the sum by δ h c0.
 ///
 /// Test oracle: the one-pair-at-a-time form the fused pass in `scheme::passes` is tested
@@ -56,5 +51,30 @@ pub fn divergence_pair(u_ji: V2, grad_w: V2, v_j: f64) -> f64 {
 #[doc(hidden)]
 #[inline(always)]
 pub fn diffusion_pair(psi: f64, f: f64, v_j: f64) -> f64 {
+    psi * f * v_j
+}
+
+/// One pair's share of Σ_j u_ji·∇_iW_ij V_j (eq. 4, 1/s); multiply the sum by −ρ_i.
+#[inline(always)]
+pub fn divergence<R: Lanes>(u_ji: [R; 2], grad_w: [R; 2], v_j: R) -> R {
+    (u_ji[0] * grad_w[0] + u_ji[1] * grad_w[1]) * v_j
+}
+
+/// ψ_ij of Molteni & Colagrossi 2009 (eq. 5): 2(ρ_j − ρ_i) (kg/m³).
+#[inline(always)]
+pub fn psi_molteni_colagrossi<R: Lanes>(rho_j: R, rho_i: R) -> R {
+    (rho_j - rho_i) * 2.0
+}
+
+/// ψ_ij of Antuono et al. 2010 (eq. 7): eq. 5's less (⟨∇ρ⟩_j^L + ⟨∇ρ⟩_i^L)·r_ji (kg/m³).
+#[inline(always)]
+pub fn psi_antuono<R: Lanes>(rho_j: R, rho_i: R, grad_j: [R; 2], grad_i: [R; 2], r_ji: [R; 2]) -> R {
+    psi_molteni_colagrossi(rho_j, rho_i) - ((grad_j[0] + grad_i[0]) * r_ji[0] + (grad_j[1] + grad_i[1]) * r_ji[1])
+}
+
+/// One pair's share of the diffusive sum Σ_j ψ_ij F V_j (eq. 4, with
+/// (r_ji·∇_iW_ij)/|r_ji|² = F); multiply the sum by δ h c0.
+#[inline(always)]
+pub fn diffusion<R: Lanes>(psi: R, f: R, v_j: R) -> R {
     psi * f * v_j
 }

@@ -9,6 +9,7 @@
 //! with an ever more negative pressure — measured: blow-up at t = 0.014 s on `dam_break_column`),
 //! K = 2(dim + 2) = 8, π_ij = u_ji·r_ji/|r_ji|², μ = ρ0 ν.
 
+use crate::math::Lanes;
 use crate::V2;
 
 /// K = 2(dim + 2) for two dimensions (eq. 11).
@@ -23,11 +24,7 @@ pub const K_VISCOUS: f64 = 8.0;
 /// instability at a dam-break toe: docs/validation/walls.md, "Tried").
 #[inline(always)]
 pub fn pressure_term_in(sum_form: bool, p_i: f64, p_j: f64) -> f64 {
-    if sum_form {
-        -(p_j + p_i)
-    } else {
-        -(p_j - p_i)
-    }
+    pressure_term(p_j, if sum_form { p_i } else { -p_i })
 }
 
 /// Whether eq. 10 takes the sum form for particle i (pressure p_i, classed interior or not).
@@ -42,8 +39,21 @@ pub fn pi_ij(u_ji: V2, r_ji: V2, r2: f64) -> f64 {
     u_ji.dot(&r_ji) / r2
 }
 
-/// One pair's share [F_ij + K μ π_ij] ∇_iW_ij V_j (Pa/m); divide the sum by ρ_i.
+/// F_ij of eq. 10 (Pa), −(p_j + s): s = p_i in the sum form, −p_i in the difference form.
 #[inline(always)]
-pub fn pair(f_ij: f64, k_mu_pi: f64, grad_w: V2, v_j: f64) -> V2 {
-    grad_w * ((f_ij + k_mu_pi) * v_j)
+pub fn pressure_term<R: Lanes>(p_j: R, s: R) -> R {
+    -(p_j + s)
+}
+
+/// K μ π_ij (Pa), π_ij = u_ji·r_ji/|r_ji|² (eqs. 11–12), as (u_ji·r_ji) K μ / |r_ji|².
+#[inline(always)]
+pub fn viscous<R: Lanes>(u_ji: [R; 2], r_ji: [R; 2], k_mu: R, r2: R) -> R {
+    (u_ji[0] * r_ji[0] + u_ji[1] * r_ji[1]) * k_mu / r2
+}
+
+/// One pair's weight (F_ij + K μ π_ij) V_j (Pa m²) in eq. 9: times ∇_iW_ij it is the pair's
+/// share of the sum, which is then divided by ρ_i.
+#[inline(always)]
+pub fn pair_weight<R: Lanes>(f_ij: R, k_mu_pi: R, v_j: R) -> R {
+    (k_mu_pi + f_ij) * v_j
 }

@@ -4,6 +4,7 @@
 //! B_i = Σ_j r_ji ⊗ ∇_iW_ij V_j (≈ I inside the fluid, dimensionless), L_i = B_i⁻¹, and
 //! λ_i = the smallest eigenvalue of B_i (of the moment matrix, not of L_i).
 
+use crate::math::Lanes;
 use crate::pairs::PairCtx;
 use crate::{M2, V2};
 
@@ -106,4 +107,19 @@ pub fn gradient_over(ctx: &PairCtx, vol: &[f64], f: &[f64], l_i: &M2, i: usize, 
         }
     });
     l_i * g
+}
+
+/// One pair's share of B_i (eq. 2), r_ji ⊗ ∇_iW_ij V_j with ∇_iW_ij V_j = w r_ji (w = F V_j):
+/// the entries [xx, xy, yy].
+#[inline(always)]
+pub fn moment_pair<R: Lanes>(r_ji: [R; 2], w: R) -> [R; 3] {
+    [r_ji[0] * r_ji[0] * w, r_ji[0] * r_ji[1] * w, r_ji[1] * r_ji[1] * w]
+}
+
+/// One pair's share of the density gradient of eq. 8 before L_i, (ρ_j − ρ_i) ∇_iW_ij V_j with
+/// ∇_iW_ij V_j = w r_ji.
+#[inline(always)]
+pub fn density_gradient_pair<R: Lanes>(r_ji: [R; 2], rho_j: R, rho_i: R, w: R) -> [R; 2] {
+    let g = (rho_j - rho_i) * w;
+    [r_ji[0] * g, r_ji[1] * g]
 }

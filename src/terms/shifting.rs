@@ -6,6 +6,7 @@
 //! integrator's step, to fluid particles only, and then by class (eq. 15):
 //! free surface (λ < 0.4): none; near surface (0.4 ≤ λ ≤ 0.75): (I − n⊗n) δr; interior: δr.
 
+use crate::math::Lanes;
 use crate::particles::SurfaceClass;
 use crate::V2;
 use serde::{Deserialize, Serialize};
@@ -106,6 +107,26 @@ pub struct Sun2017 {
 }
 
 impl Sun2017 {
+    /// (W_ij/W(Δx))ⁿ of eq. 16; n = 4 (the default) by two squarings, the bits of powi(4)
+    /// without its library call.
+    #[inline(always)]
+    pub fn ratio_power<R: Lanes>(&self, w_ij: R) -> R {
+        let ratio = w_ij * (1.0 / self.w_dx);
+        if self.n == 4 {
+            (ratio * ratio) * (ratio * ratio)
+        } else {
+            ratio.powi(self.n)
+        }
+    }
+
+    /// One pair's weight F [1 + R (W_ij/W(Δx))ⁿ] m_j/(ρ_j + ρ_i) in eq. 16: times r_ji it is the
+    /// pair's share of Σ_j [1 + R (W_ij/W(Δx))ⁿ] ∇_iW_ij m_j/(ρ_i + ρ_j), which is then
+    /// multiplied by −(U_max Δt/h)(2h)².
+    #[inline(always)]
+    pub fn pair_weight<R: Lanes>(&self, f: R, w_ij: R, m_j: R, rho_j: R, rho_i: R) -> R {
+        f * (self.ratio_power(w_ij) * self.r + 1.0) * m_j / (rho_j + rho_i)
+    }
+
     /// One pair's share [1 + R (W_ij/W(Δx))ⁿ] ∇_iW_ij m_j/(ρ_i + ρ_j) (1/m); the sum is
     /// multiplied by −(U_max Δt/h)(2h)².
     ///
@@ -133,4 +154,12 @@ pub fn by_class(dr: V2, class: SurfaceClass, n: V2) -> V2 {
         SurfaceClass::NearSurface => dr - n * n.dot(&dr),
         SurfaceClass::Interior => dr,
     }
+}
+
+/// One pair's share of the λ gradient of eq. 18 before L_i, (λ_j − λ_i) ∇_iW_ij V_j with
+/// ∇_iW_ij = f r_ji.
+#[inline(always)]
+pub fn lambda_gradient_pair<R: Lanes>(r_ji: [R; 2], lam_j: R, lam_i: R, f: R, v_j: R) -> [R; 2] {
+    let w = f * (lam_j - lam_i) * v_j;
+    [r_ji[0] * w, r_ji[1] * w]
 }
