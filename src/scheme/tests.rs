@@ -4,6 +4,7 @@
 use super::passes::*;
 use super::*;
 use crate::case::Case;
+use crate::terms::continuity::Diffusion;
 use crate::terms::renormalisation as renorm;
 use crate::terms::{continuity, momentum, shifting};
 
@@ -33,8 +34,14 @@ fn rhs_reference(s: &Solver) -> (Vec<f64>, Vec<f64>) {
             let u_ji = parts.u[j] - ui;
             div += continuity::divergence([u_ji.x, u_ji.y], [gw.x, gw.y], vol[j]);
             if j < nf {
-                let psi = p.diffusion.psi(rhoi, parts.rho[j], gi, parts.grad_rho[j], d);
-                diff += continuity::diffusion_pair(psi, f, vol[j]);
+                let (rho_j, g_j) = (parts.rho[j], parts.grad_rho[j]);
+                let psi = match p.diffusion {
+                    Diffusion::MolteniColagrossi2009 => continuity::psi_molteni_colagrossi(rho_j, rhoi),
+                    Diffusion::Antuono2010 => {
+                        continuity::psi_antuono(rho_j, rhoi, [g_j.x, g_j.y], [gi.x, gi.y], [d.x, d.y])
+                    }
+                };
+                diff += continuity::diffusion(psi, f, vol[j]);
             }
             let (f_ij, visc) = momentum_pair_terms(parts, nf, k_mu, pi, ui, sum_form, j, d, r);
             acc += gw * momentum::pair_weight(f_ij, visc, vol[j]);
@@ -84,10 +91,10 @@ fn check(path: &str, sets: &[&str]) {
         lam[i] = renorm::correction(&renorm::moment_matrix(&ctx, vol, i, nb)).1;
         let mut r = V2::zeros();
         ctx.pairs(i, nb, |j, d, rr, f| {
-            r += s
+            r += d * s
                 .params
                 .sun
-                .pair(s.params.kernel.w(rr), d * f, parts.m[j], parts.rho[i], parts.rho[j])
+                .pair_weight(f, s.params.kernel.w(rr), parts.m[j], parts.rho[j], parts.rho[i])
         });
         let r = r * (-c * (2.0 * h) * (2.0 * h));
         let n = shifting::normal(

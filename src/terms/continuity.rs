@@ -5,7 +5,6 @@
 //! With ∇_iW_ij = F r_ji the diffusive factor (r_ji·∇_iW_ij)/|r_ji|² is just F.
 
 use crate::math::Lanes;
-use crate::V2;
 use serde::{Deserialize, Serialize};
 
 /// The density-diffusion variant, chosen by name in the case (`scheme.diffusion`).
@@ -29,29 +28,6 @@ impl Diffusion {
     pub fn needs_gradient(self) -> bool {
         matches!(self, Diffusion::Antuono2010)
     }
-
-    /// ψ_ij (kg/m³).
-    ///
-    /// Test oracle: the one-pair-at-a-time form the fused pass in `scheme::passes` is tested
-    /// against (to 1e-12); the solver runs the fused form.
-    #[doc(hidden)]
-    #[inline(always)]
-    pub fn psi(self, rho_i: f64, rho_j: f64, grad_i: V2, grad_j: V2, r_ji: V2) -> f64 {
-        match self {
-            Diffusion::MolteniColagrossi2009 => 2.0 * (rho_j - rho_i),
-            Diffusion::Antuono2010 => 2.0 * (rho_j - rho_i) - (grad_i + grad_j).dot(&r_ji),
-        }
-    }
-}
-
-/// One pair's share of the diffusive sum Σ_j ψ_ij F V_j; multiply the sum by δ h c0.
-///
-/// Test oracle: the one-pair-at-a-time form the fused pass in `scheme::passes` is tested
-/// against (to 1e-12); the solver runs the fused form.
-#[doc(hidden)]
-#[inline(always)]
-pub fn diffusion_pair(psi: f64, f: f64, v_j: f64) -> f64 {
-    psi * f * v_j
 }
 
 /// One pair's share of Σ_j u_ji·∇_iW_ij V_j (eq. 4, 1/s); multiply the sum by −ρ_i.

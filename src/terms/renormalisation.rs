@@ -32,12 +32,13 @@ pub struct MomentSum {
 }
 
 impl MomentSum {
-    /// Add one pair: r_ji and w = F V_j.
+    /// Add one pair: r_ji and w = F V_j (`moment_pair`).
     #[inline(always)]
     pub fn add(&mut self, d: V2, w: f64) {
-        self.xx += d.x * d.x * w;
-        self.xy += d.x * d.y * w;
-        self.yy += d.y * d.y * w;
+        let [xx, xy, yy] = moment_pair([d.x, d.y], w);
+        self.xx += xx;
+        self.xy += xy;
+        self.yy += yy;
     }
 
     pub fn matrix(&self) -> M2 {
@@ -72,7 +73,8 @@ pub fn moment_matrix_and_gradient(ctx: &PairCtx, vol: &[f64], f: &[f64], i: usiz
     ctx.pairs(i, nbrs, |j, d, _r, gf| {
         let w = gf * vol[j];
         b.add(d, w);
-        g += d * ((f[j] - fi) * w);
+        let [gx, gy] = density_gradient_pair([d.x, d.y], f[j], fi, w);
+        g += V2::new(gx, gy);
     });
     (b.matrix(), g)
 }
@@ -103,7 +105,8 @@ pub fn gradient_over(ctx: &PairCtx, vol: &[f64], f: &[f64], l_i: &M2, i: usize, 
     let mut g = V2::zeros();
     ctx.pairs(i, nbrs, |j, d, _r, gf| {
         if j < n_only {
-            g += d * (gf * (f[j] - fi) * vol[j]);
+            let [gx, gy] = crate::terms::shifting::lambda_gradient_pair([d.x, d.y], f[j], fi, gf, vol[j]);
+            g += V2::new(gx, gy);
         }
     });
     l_i * g

@@ -126,24 +126,6 @@ impl Sun2017 {
     pub fn pair_weight<R: Lanes>(&self, f: R, w_ij: R, m_j: R, rho_j: R, rho_i: R) -> R {
         f * (self.ratio_power(w_ij) * self.r + 1.0) * m_j / (rho_j + rho_i)
     }
-
-    /// One pair's share [1 + R (W_ij/W(Δx))ⁿ] ∇_iW_ij m_j/(ρ_i + ρ_j) (1/m); the sum is
-    /// multiplied by −(U_max Δt/h)(2h)².
-    ///
-    /// Test oracle: the one-pair-at-a-time form the fused pass in `scheme::passes` is tested
-    /// against (to 1e-12); the solver runs the fused form.
-    #[doc(hidden)]
-    #[inline(always)]
-    pub fn pair(&self, w_ij: f64, grad_w: V2, m_j: f64, rho_i: f64, rho_j: f64) -> V2 {
-        let ratio = w_ij / self.w_dx;
-        // n = 4 (the default) by two squarings: the bits of powi(4), without its library call.
-        let pw = if self.n == 4 {
-            (ratio * ratio) * (ratio * ratio)
-        } else {
-            ratio.powi(self.n)
-        };
-        grad_w * ((1.0 + self.r * pw) * m_j / (rho_i + rho_j))
-    }
 }
 
 /// Apply the class rule of eq. 15 to a raw shift δr.
