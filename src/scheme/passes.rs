@@ -360,27 +360,17 @@ impl block::PairPass for NormalPass<'_> {
         let lam = parts.lambda[i];
         let class = match detector {
             SurfaceDetector::Lambda => shifting::classify(lam),
-            SurfaceDetector::Marrone2010 => {
-                if lam < shifting::MARRONE_LAMBDA_FREE {
-                    SurfaceClass::FreeSurface
-                } else if lam > shifting::LAMBDA_INTERIOR {
-                    SurfaceClass::Interior
-                } else {
-                    // Fluid and body ghosts: a wall above the waterline is not fluid, so the
-                    // contact line stays on the free surface, but a submerged body is matter.
-                    let mut rel = Vec::with_capacity(nb.list().len());
-                    ctx.pairs(i, nb.list(), |j, d, _, _| {
-                        if j < nf || parts.kind[j] == crate::particles::Kind::Body {
-                            rel.push(d)
-                        }
-                    });
-                    if shifting::scan_region_occupied(n, h, rel.into_iter()) {
-                        SurfaceClass::NearSurface
-                    } else {
-                        SurfaceClass::FreeSurface
+            SurfaceDetector::Marrone2010 => shifting::classify_marrone2010(lam, || {
+                // Fluid and body ghosts: a wall above the waterline is not fluid, so the contact
+                // line stays on the free surface, but a submerged body is matter.
+                let mut rel = Vec::with_capacity(nb.list().len());
+                ctx.pairs(i, nb.list(), |j, d, _, _| {
+                    if j < nf || parts.kind[j] == crate::particles::Kind::Body {
+                        rel.push(d)
                     }
-                }
-            }
+                });
+                shifting::scan_region_occupied(n, h, rel.into_iter())
+            }),
         };
         (n, class)
     }

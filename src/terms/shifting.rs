@@ -83,6 +83,22 @@ pub fn classify(lambda: f64) -> SurfaceClass {
     }
 }
 
+/// Class of a particle by Marrone et al. 2010: free surface below `MARRONE_LAMBDA_FREE`,
+/// interior above `LAMBDA_INTERIOR`, and in between free surface unless the scan region round
+/// r_i + h n_i holds a neighbour (`occupied`, asked only then: `scan_region_occupied`).
+#[inline]
+pub fn classify_marrone2010(lambda: f64, occupied: impl FnOnce() -> bool) -> SurfaceClass {
+    if lambda < MARRONE_LAMBDA_FREE {
+        SurfaceClass::FreeSurface
+    } else if lambda > LAMBDA_INTERIOR {
+        SurfaceClass::Interior
+    } else if occupied() {
+        SurfaceClass::NearSurface
+    } else {
+        SurfaceClass::FreeSurface
+    }
+}
+
 /// Outward unit normal n = −∇λ/|∇λ| (λ falls towards the surface); zero where |∇λ| is too
 /// small to give a direction (below `1e-6/h`).
 #[inline]
