@@ -299,6 +299,10 @@ pub struct ProbeCfg {
     /// Number of points along a segment sensor (–), 2…1000, default 10; only with `to`.
     #[serde(default)]
     pub points: Option<usize>,
+    /// Count a negative pressure at each point as 0 before averaging (–), default false: how
+    /// TrixiParticles.jl's dam-break sensors read (a transducer does not read suction there).
+    #[serde(default)]
+    pub clip: bool,
 }
 
 /// Default number of points along a segment sensor (`diagnostics.probes[].points`).
@@ -908,6 +912,12 @@ pub enum CheckKind {
     /// the series, scaled as y/`y_scale` against t·`t_scale`, is interpolated at the curve's
     /// points up to `until` (in the curve's t units).
     Curve,
+    /// The mean absolute difference from a tabulated curve, within [min, max]: at every row
+    /// with t·`t_scale` inside `window`, |y/`y_scale` − c| with c the curve (its time times
+    /// `curve_t_scale`, its value times `curve_y_scale`; sorted, repeated times averaged)
+    /// interpolated linearly there. A code-to-code comparison: a row outside the curve's span
+    /// fails the check.
+    MeanAbsDifference,
 }
 
 /// One comparison of `deltafish check`.
@@ -916,16 +926,29 @@ pub enum CheckKind {
 pub struct CheckCfg {
     /// Column of series.csv (without unit), e.g. `linf`.
     pub quantity: String,
-    /// `value` (default), `peak_time`, `peak_value` or `curve`.
+    /// `value` (default), `peak_time`, `peak_value`, `curve` or `mean_abs_difference`.
     #[serde(default)]
     pub kind: CheckKind,
-    /// [t0, t1] (s) searched for a peak.
+    /// [t0, t1] searched for a peak (s), or compared by `mean_abs_difference` (in the scaled
+    /// time t · t_scale).
     #[serde(default)]
     pub window: Option<[f64; 2]>,
     /// CSV file of the reference curve (relative to the case file's folder or the working
-    /// directory), with columns `t_star` and `x_star`.
+    /// directory), with the columns `curve_t` and `curve_y`; `#` lines are comments.
     #[serde(default)]
     pub curve: Option<String>,
+    /// The curve's time column (–), default `t_star`.
+    #[serde(default = "d_curve_t")]
+    pub curve_t: String,
+    /// The curve's value column (–), default `x_star`.
+    #[serde(default = "d_curve_y")]
+    pub curve_y: String,
+    /// The curve's time in the scaled units: t_curve · curve_t_scale (–, default 1).
+    #[serde(default = "d_one")]
+    pub curve_t_scale: f64,
+    /// The curve's value in the scaled units: y_curve · curve_y_scale (–, default 1).
+    #[serde(default = "d_one")]
+    pub curve_y_scale: f64,
     /// t_star = t · t_scale (1/s).
     #[serde(default = "d_one")]
     pub t_scale: f64,
@@ -950,6 +973,17 @@ pub struct CheckCfg {
     /// Where the reference comes from.
     #[serde(default)]
     pub source: String,
+    /// Whether the check decides `deltafish check`'s exit code (–), default true; false: its
+    /// value is reported beside the others, with no target (then `min` and `max` are not needed).
+    #[serde(default = "d_true")]
+    pub gate: bool,
+}
+
+fn d_curve_t() -> String {
+    "t_star".into()
+}
+fn d_curve_y() -> String {
+    "x_star".into()
 }
 
 /// An error while reading a case: I/O, TOML syntax, or a field.
@@ -1290,8 +1324,12 @@ impl Case {
             ));
         }
         for (c, chk) in self.check.iter().enumerate() {
-            if chk.min.is_none() && chk.max.is_none() {
-                return Err(err(&format!("check[{c}]"), &chk.quantity, "needs `min`, `max` or both"));
+            if chk.gate && chk.min.is_none() && chk.max.is_none() {
+                return Err(err(
+                    &format!("check[{c}]"),
+                    &chk.quantity,
+                    "needs `min`, `max` or both (or `gate = false` to report it only)",
+                ));
             }
             match chk.kind {
                 CheckKind::PeakTime | CheckKind::PeakValue if chk.window.is_none() => {

@@ -14,33 +14,76 @@ pub struct Outcome {
     pub reference: Option<f64>,
     pub tolerance: String,
     pub pass: bool,
+    /// Whether `pass` counts (`CheckCfg::gate`); otherwise the value is reported only.
+    pub gated: bool,
 }
 
-/// Read a reference curve: columns `t_star` and `x_star`, `#` comments allowed.
-pub fn read_curve(path: &Path) -> Result<Vec<(f64, f64)>, String> {
+/// Read a reference curve: the columns `t_col` and `y_col` of a CSV file, `#` comments
+/// allowed; sorted by time, the values of a repeated time averaged (digitised curves repeat).
+pub fn read_curve(path: &Path, t_col: &str, y_col: &str) -> Result<Vec<(f64, f64)>, String> {
     let text =
         std::fs::read_to_string(path).map_err(|e| format!("cannot read reference curve {}: {e}", path.display()))?;
     let mut lines = text
         .lines()
         .filter(|l| !l.trim_start().starts_with('#') && !l.trim().is_empty());
     let head: Vec<&str> = lines.next().unwrap_or("").split(',').map(|h| h.trim()).collect();
-    let it = head
-        .iter()
-        .position(|h| *h == "t_star")
-        .ok_or_else(|| format!("{}: no t_star column", path.display()))?;
-    let ix = head
-        .iter()
-        .position(|h| *h == "x_star")
-        .ok_or_else(|| format!("{}: no x_star column", path.display()))?;
+    let column = |name: &str| {
+        head.iter()
+            .position(|h| *h == name)
+            .ok_or_else(|| format!("{}: no column `{name}` (it has {})", path.display(), head.join(", ")))
+    };
+    let (it, iy) = (column(t_col)?, column(y_col)?);
     let mut pts = Vec::new();
     for l in lines {
         let v: Vec<&str> = l.split(',').collect();
         let p = |k: usize| v.get(k).and_then(|s| s.trim().parse::<f64>().ok());
-        if let (Some(t), Some(x)) = (p(it), p(ix)) {
+        if let (Some(t), Some(x)) = (p(it), p(iy)) {
             pts.push((t, x));
         }
     }
-    Ok(pts)
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut out: Vec<(f64, f64, usize)> = Vec::with_capacity(pts.len());
+    for (t, x) in pts {
+        match out.last_mut() {
+            Some(last) if last.0 == t => {
+                last.1 += x;
+                last.2 += 1;
+            }
+            _ => out.push((t, x, 1)),
+        }
+    }
+    Ok(out.into_iter().map(|(t, x, n)| (t, x / n as f64)).collect())
+}
+
+/// Linear interpolation of a sorted curve at t; None outside its span.
+pub fn curve_at(curve: &[(f64, f64)], t: f64) -> Option<f64> {
+    let j = curve.iter().position(|p| p.0 >= t)?;
+    if j == 0 {
+        return (curve[0].0 == t).then_some(curve[0].1);
+    }
+    let (a, b) = (curve[j - 1], curve[j]);
+    Some(a.1 + (t - a.0) / (b.0 - a.0) * (b.1 - a.1))
+}
+
+/// The mean of |y/y_scale − curve(t · t_scale)| over the rows whose scaled time lies in
+/// `window`, the curve scaled by `curve_t_scale` and `curve_y_scale`; None if a row falls
+/// outside the curve or none lies in the window.
+pub fn mean_abs_difference(rows: &[Vec<f64>], k: usize, c: &CheckCfg, curve: &[(f64, f64)]) -> Option<f64> {
+    let curve: Vec<(f64, f64)> = curve
+        .iter()
+        .map(|&(t, y)| (t * c.curve_t_scale, y * c.curve_y_scale))
+        .collect();
+    let [a, b] = c.window.unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
+    let (mut sum, mut n) = (0.0, 0usize);
+    for r in rows {
+        let t = r[0] * c.t_scale;
+        if t < a || t > b {
+            continue;
+        }
+        sum += (r[k] / c.y_scale - curve_at(&curve, t)?).abs();
+        n += 1;
+    }
+    (n > 0).then(|| sum / n as f64)
 }
 
 /// Linear interpolation of column k at time t; None outside the series.
@@ -97,14 +140,17 @@ pub fn evaluate(case: &Case, case_dir: &Path, s: &Summary) -> Vec<Outcome> {
                         .find(|p| p.exists());
                     // Every curve point up to `until` must be covered by the run; a point the run
                     // did not reach (a blow-up, a short run) fails the check.
-                    let v = path.and_then(|p| read_curve(&p).ok()).and_then(|pts| {
-                        pts.iter()
-                            .filter(|(t, x)| *t > 0.0 && *x > 0.0 && c.until.is_none_or(|u| *t <= u))
-                            .map(|(t, x)| {
-                                interpolate(&s.rows, k, t / c.t_scale).map(|v| ((v / c.y_scale) - x).abs() / x)
-                            })
-                            .try_fold(0.0f64, |m, e| e.map(|e| m.max(e)))
-                    });
+                    let v = path
+                        .and_then(|p| read_curve(&p, &c.curve_t, &c.curve_y).ok())
+                        .and_then(|pts| {
+                            pts.iter()
+                                .map(|&(t, x)| (t * c.curve_t_scale, x * c.curve_y_scale))
+                                .filter(|(t, x)| *t > 0.0 && *x > 0.0 && c.until.is_none_or(|u| *t <= u))
+                                .map(|(t, x)| {
+                                    interpolate(&s.rows, k, t / c.t_scale).map(|v| ((v / c.y_scale) - x).abs() / x)
+                                })
+                                .try_fold(0.0f64, |m, e| e.map(|e| m.max(e)))
+                        });
                     (
                         format!(
                             "max rel. error vs {}",
@@ -116,6 +162,20 @@ pub fn evaluate(case: &Case, case_dir: &Path, s: &Summary) -> Vec<Outcome> {
                         v,
                     )
                 }
+                (CheckKind::MeanAbsDifference, Some(k)) => {
+                    let file = c.curve.clone().unwrap_or_default();
+                    let path = [case_dir.join(&file), file.clone().into()]
+                        .into_iter()
+                        .find(|p| p.exists());
+                    let v = path
+                        .and_then(|p| read_curve(&p, &c.curve_t, &c.curve_y).ok())
+                        .and_then(|curve| mean_abs_difference(&s.rows, k, c, &curve));
+                    let name = Path::new(&file)
+                        .file_name()
+                        .map(|f| f.to_string_lossy().to_string())
+                        .unwrap_or(file.clone());
+                    (format!("mean |diff| vs {name} {}", c.curve_y), v)
+                }
             };
             let pass =
                 value.is_some_and(|v| v.is_finite() && c.min.is_none_or(|m| v >= m) && c.max.is_none_or(|m| v <= m));
@@ -126,7 +186,55 @@ pub fn evaluate(case: &Case, case_dir: &Path, s: &Summary) -> Vec<Outcome> {
                 reference: c.reference,
                 tolerance: tolerance(c),
                 pass,
+                gated: c.gate,
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn check(toml: &str) -> CheckCfg {
+        toml::from_str(toml).unwrap()
+    }
+
+    #[test]
+    fn a_curve_is_read_sorted_with_repeated_times_averaged() {
+        let path = std::env::temp_dir().join(format!("deltafish-curve-{}.csv", std::process::id()));
+        std::fs::write(&path, "# a digitised curve\ntime,P\n2,4\n1,1\n2,6\n3,9\n").unwrap();
+        let c = read_curve(&path, "time", "P").unwrap();
+        assert_eq!(c, vec![(1.0, 1.0), (2.0, 5.0), (3.0, 9.0)]);
+        assert!(read_curve(&path, "t", "P").unwrap_err().contains("no column `t`"));
+        assert_eq!(curve_at(&c, 1.5), Some(3.0));
+        assert_eq!(curve_at(&c, 0.5), None);
+        assert_eq!(curve_at(&c, 3.5), None);
+        let _ = std::fs::remove_file(&path);
+    }
+
+    #[test]
+    fn the_mean_absolute_difference_compares_scaled_rows_inside_the_window() {
+        // Rows t = 0 … 10 s of y = 2t against the curve (t, t + 1) given in ms and halves: with
+        // y_scale 2 and the curve scaled back (t × 1e-3, y × 2) the difference is 1 at every row.
+        let rows: Vec<Vec<f64>> = (0..=10).map(|k| vec![k as f64, 2.0 * k as f64]).collect();
+        let curve: Vec<(f64, f64)> = (0..=10).map(|k| (1000.0 * k as f64, 0.5 * (k as f64 + 1.0))).collect();
+        let c = check(
+            "quantity = \"y\"\nkind = \"mean_abs_difference\"\ny_scale = 2.0\ncurve_t_scale = 1e-3\ncurve_y_scale = 2.0\nwindow = [2.0, 8.0]\nmax = 1.0",
+        );
+        let m = mean_abs_difference(&rows, 1, &c, &curve).unwrap();
+        assert!((m - 1.0).abs() < 1e-12, "{m}");
+        // A window past the curve's end: a row the curve does not cover fails the comparison.
+        let late = CheckCfg {
+            window: Some([8.0, 12.0]),
+            ..c.clone()
+        };
+        let short: Vec<(f64, f64)> = curve[..9].to_vec();
+        assert_eq!(mean_abs_difference(&rows, 1, &late, &short), None);
+        let empty = CheckCfg {
+            window: Some([20.0, 30.0]),
+            ..c
+        };
+        assert_eq!(mean_abs_difference(&rows, 1, &empty, &curve), None);
+    }
 }

@@ -23,8 +23,9 @@ fn col(name: &str, unit: &'static str) -> Column {
 #[derive(Clone, Debug)]
 pub struct Extras {
     pub tg: Option<TaylorGreen>,
-    /// (column name, the points whose probe pressures the column averages).
-    pub probes: Vec<(String, Vec<V2>)>,
+    /// (column name, the points whose probe pressures the column averages, whether a negative
+    /// pressure counts as 0).
+    pub probes: Vec<(String, Vec<V2>, bool)>,
     /// Left wall position for `front_x` (m), if the case asks for the front.
     pub front_from: Option<f64>,
     /// KE at t = 0 (J/m).
@@ -43,6 +44,7 @@ impl Extras {
                     (
                         p.name.clone(),
                         p.points().into_iter().map(|x| V2::new(x[0], x[1])).collect(),
+                        p.clip,
                     )
                 })
                 .collect(),
@@ -237,8 +239,16 @@ pub fn sample_all(s: &Solver, x: &Extras) -> Vec<f64> {
         let front = (0..s.parts.n_fluid).fold(f64::NEG_INFINITY, |m, i| m.max(s.parts.x[i].x));
         row.push(front - x0);
     }
-    for (_, pts) in &x.probes {
-        row.push(pts.iter().map(|&at| probe_pressure(s, at)).sum::<f64>() / pts.len() as f64);
+    for (_, pts, clip) in &x.probes {
+        let p = |at| {
+            let p = probe_pressure(s, at);
+            if *clip {
+                p.max(0.0)
+            } else {
+                p
+            }
+        };
+        row.push(pts.iter().map(|&at| p(at)).sum::<f64>() / pts.len() as f64);
     }
     for b in &s.bodies {
         row.extend(body_values(b));
@@ -317,5 +327,42 @@ mod tests {
         }
         // The ends of the segment read the pressure there, not the mean.
         assert!((probe_pressure(&s, V2::new(0.0, 0.1)) / (1000.0 * 9.81 * 0.4) - 1.0).abs() < 0.005);
+    }
+
+    #[test]
+    fn a_clipped_sensor_reads_suction_as_zero_and_a_point_without_fluid_as_zero() {
+        // The hydrostatic tank with its pressure field shifted by −5 kPa: the unclipped sensor
+        // reads ρ0 g (0.5 − 0.2) − 5000 = −2057 Pa, the clipped one counts each point's negative
+        // pressure as 0; a clipped sensor straddling the free surface (y = 0.45 … 0.6 m, two thirds
+        // of it in air) averages the fluid half's positive pressure with zeros for the points with
+        // no fluid in reach.
+        let sets = vec![
+            r#"diagnostics.probes=[{name="raw",at=[0.0,0.1],to=[0.0,0.3]},{name="clipped",at=[0.0,0.1],to=[0.0,0.3],clip=true},{name="top",at=[0.0,0.45],to=[0.0,0.6],clip=true}]"#.to_string(),
+        ];
+        let case = Case::load(std::path::Path::new("cases/hydrostatic.toml"), &sets).unwrap();
+        let mut s = crate::setup::build(&case);
+        let x = Extras::of(&case, 0.0);
+        let cols = columns_of(&case);
+        let get = |row: &[f64], n: &str| row[cols.iter().position(|c| c.name == n).unwrap()];
+        let row = sample_all(&s, &x);
+        let top = get(&row, "top");
+        let pts = case.diagnostics.probes[2].points();
+        let by_point: Vec<f64> = pts
+            .iter()
+            .map(|p| probe_pressure(&s, V2::new(p[0], p[1])).max(0.0))
+            .collect();
+        assert!(by_point.iter().filter(|&&p| p == 0.0).count() >= 3, "{by_point:?}");
+        assert!((top - by_point.iter().sum::<f64>() / 10.0).abs() < 1e-9);
+        let nf = s.parts.n_fluid;
+        for p in &mut s.parts.p[..nf] {
+            *p -= 5000.0;
+        }
+        let row = sample_all(&s, &x);
+        let raw = get(&row, "raw");
+        assert!(
+            (raw - (1000.0 * 9.81 * 0.3 - 5000.0)).abs() < 0.005 * 5000.0,
+            "raw {raw} Pa"
+        );
+        assert_eq!(get(&row, "clipped"), 0.0);
     }
 }

@@ -481,7 +481,7 @@ fn main() -> ExitCode {
                 "quantity", "compared", "value", "reference", "tolerance"
             );
             for o in deltafish::check::evaluate(&case, &case_dir, &summary) {
-                ok &= o.pass;
+                ok &= o.pass || !o.gated;
                 let reference = o.reference.map(|r| format!("{r:.5}")).unwrap_or_else(|| "-".into());
                 let value = o.value.map(|v| format!("{v:.5}")).unwrap_or_else(|| "missing".into());
                 println!(
@@ -491,7 +491,11 @@ fn main() -> ExitCode {
                     value,
                     reference,
                     o.tolerance,
-                    if o.pass { "pass" } else { "FAIL" }
+                    match (o.gated, o.pass) {
+                        (false, _) => "report",
+                        (true, true) => "pass",
+                        (true, false) => "FAIL",
+                    }
                 );
             }
             if ok {
