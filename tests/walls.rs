@@ -190,7 +190,9 @@ fn wall_pressure_reference(source: &str, y_over_h: &str) -> Vec<(f64, f64)> {
 
 #[test]
 fn dam_break_wall_pressure_against_de_courcy_2024() {
-    // cases/dam_break.toml at its default H/Δx = 50, to t√(g/H) = 5.6. The pressure on the far
+    // cases/dam_break.toml at H/Δx = 50 and c0 = 14 √(gH) (`fluid.c0_factor = 10`; the case's
+    // default is the references' 50 √(gH), 3.5 times the steps: `deltafish check` compares it
+    // with them, docs/validation/dam_break.md), to t√(g/H) = 5.6. The pressure on the far
     // wall at three heights against the δ-SPH of De Courcy et al. (2024, CMAME 420:116700) at
     // H/Δx = 400, the mean of each probe over t√(g/H) ± 0.05 (the impact rings acoustically)
     // at t√(g/H) = 3.0 … 5.5. Measured here, ours − theirs in ρ0 g H: at 0.010 H
@@ -201,7 +203,7 @@ fn dam_break_wall_pressure_against_de_courcy_2024() {
     // issue's first peak (0.69 at 2.77) is not there (docs/validation/dam_break.md).
     let (g, h) = (9.81f64, 0.6);
     let ts = (g / h).sqrt();
-    let case = load("cases/dam_break.toml", &["time.t_end=1.385"]);
+    let case = load("cases/dam_break.toml", &["time.t_end=1.385", "fluid.c0_factor=10.0"]);
     let s = run::run(
         &case,
         &Options {
