@@ -106,6 +106,21 @@ fn tolerance(c: &CheckCfg) -> String {
     }
 }
 
+/// A check's reference curve: its file's name, and its points if the file (relative to the case
+/// file's folder or the working directory) reads.
+fn reference_curve(case_dir: &Path, c: &CheckCfg) -> (String, Option<Vec<(f64, f64)>>) {
+    let file = c.curve.clone().unwrap_or_default();
+    let name = Path::new(&file)
+        .file_name()
+        .map(|f| f.to_string_lossy().to_string())
+        .unwrap_or(file.clone());
+    let curve = [case_dir.join(&file), file.into()]
+        .into_iter()
+        .find(|p| p.exists())
+        .and_then(|p| read_curve(&p, &c.curve_t, &c.curve_y).ok());
+    (name, curve)
+}
+
 /// Evaluate every check of the case on a run. `case_dir` resolves curve paths.
 pub fn evaluate(case: &Case, case_dir: &Path, s: &Summary) -> Vec<Outcome> {
     case.check
@@ -134,46 +149,23 @@ pub fn evaluate(case: &Case, case_dir: &Path, s: &Summary) -> Vec<Outcome> {
                     (format!("{w} in [{a}, {b}] s"), v)
                 }
                 (CheckKind::Curve, Some(k)) => {
-                    let file = c.curve.clone().unwrap_or_default();
-                    let path = [case_dir.join(&file), file.clone().into()]
-                        .into_iter()
-                        .find(|p| p.exists());
+                    let (name, curve) = reference_curve(case_dir, c);
                     // Every curve point up to `until` must be covered by the run; a point the run
                     // did not reach (a blow-up, a short run) fails the check.
-                    let v = path
-                        .and_then(|p| read_curve(&p, &c.curve_t, &c.curve_y).ok())
-                        .and_then(|pts| {
-                            pts.iter()
-                                .map(|&(t, x)| (t * c.curve_t_scale, x * c.curve_y_scale))
-                                .filter(|(t, x)| *t > 0.0 && *x > 0.0 && c.until.is_none_or(|u| *t <= u))
-                                .map(|(t, x)| {
-                                    interpolate(&s.rows, k, t / c.t_scale).map(|v| ((v / c.y_scale) - x).abs() / x)
-                                })
-                                .try_fold(0.0f64, |m, e| e.map(|e| m.max(e)))
-                        });
-                    (
-                        format!(
-                            "max rel. error vs {}",
-                            Path::new(&file)
-                                .file_name()
-                                .map(|f| f.to_string_lossy().to_string())
-                                .unwrap_or(file.clone())
-                        ),
-                        v,
-                    )
+                    let v = curve.and_then(|pts| {
+                        pts.iter()
+                            .map(|&(t, x)| (t * c.curve_t_scale, x * c.curve_y_scale))
+                            .filter(|(t, x)| *t > 0.0 && *x > 0.0 && c.until.is_none_or(|u| *t <= u))
+                            .map(|(t, x)| {
+                                interpolate(&s.rows, k, t / c.t_scale).map(|v| ((v / c.y_scale) - x).abs() / x)
+                            })
+                            .try_fold(0.0f64, |m, e| e.map(|e| m.max(e)))
+                    });
+                    (format!("max rel. error vs {name}"), v)
                 }
                 (CheckKind::MeanAbsDifference, Some(k)) => {
-                    let file = c.curve.clone().unwrap_or_default();
-                    let path = [case_dir.join(&file), file.clone().into()]
-                        .into_iter()
-                        .find(|p| p.exists());
-                    let v = path
-                        .and_then(|p| read_curve(&p, &c.curve_t, &c.curve_y).ok())
-                        .and_then(|curve| mean_abs_difference(&s.rows, k, c, &curve));
-                    let name = Path::new(&file)
-                        .file_name()
-                        .map(|f| f.to_string_lossy().to_string())
-                        .unwrap_or(file.clone());
+                    let (name, curve) = reference_curve(case_dir, c);
+                    let v = curve.and_then(|curve| mean_abs_difference(&s.rows, k, c, &curve));
                     (format!("mean |diff| vs {name} {}", c.curve_y), v)
                 }
             };
