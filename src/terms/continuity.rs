@@ -22,8 +22,6 @@ pub enum Diffusion {
 }
 
 impl Diffusion {
-    pub const NAMES: &'static [&'static str] = &["antuono2010", "molteni_colagrossi2009"];
-
     /// Whether ψ needs the renormalised density gradients.
     pub fn needs_gradient(self) -> bool {
         matches!(self, Diffusion::Antuono2010)

@@ -21,10 +21,6 @@ pub enum Shifting {
     Sun2017,
 }
 
-impl Shifting {
-    pub const NAMES: &'static [&'static str] = &["sun2017", "none"];
-}
-
 /// The free-surface detector, chosen by name (`scheme.surface_detector`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -36,10 +32,6 @@ pub enum SurfaceDetector {
     /// surface only if the scan region above the particle (along n) holds no neighbour,
     /// otherwise near surface. The default.
     Marrone2010,
-}
-
-impl SurfaceDetector {
-    pub const NAMES: &'static [&'static str] = &["marrone2010", "lambda"];
 }
 
 /// λ below which Marrone et al. 2010 mark a particle free surface without the scan test.
