@@ -9,6 +9,7 @@
 set -euo pipefail
 if [ "${1:-}" = "--compare" ]; then
   old=$2 new=$3 bad=0
+  compgen -G "$old/*/" >/dev/null || { echo "no runs in $old"; exit 1; }
   for d in "$old"/*/; do
     c=$(basename "$d")
     for f in series.csv bodies.csv; do
@@ -37,7 +38,9 @@ cases=("$@")
 mkdir -p "$out"
 for c in "${cases[@]}"; do
   name=$(basename "$c" .toml)
-  dt=$("$bin" explain "$c" | awk '$1 == "dt_s" { print $2 }')
+  if ! dt=$("$bin" explain "$c" 2>"$out/$name.log" | awk '$1 == "dt_s" { print $2 }') || [ -z "$dt" ]; then
+    echo "$name: explain failed (see $out/$name.log)"; continue
+  fi
   t_end=$(python3 -c "print(repr(50 * $dt))")
   rm -rf "${out:?}/$name"
   "$bin" run "$c" --headless --out "$out/$name" \

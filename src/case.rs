@@ -4,7 +4,7 @@
 //! derives from them. Unknown fields and unknown variant names are errors that name the field
 //! and list what is allowed; `validate` rejects values that cannot run.
 
-pub use crate::body::options::{Coupling, Dof, PressureForm, PressureReference, Shape, TailGhosts};
+pub use crate::body::options::{Coupling, Dof, PressureForm, PressureReference, Shape, TailGhosts, ThinBodyLayout};
 use crate::terms::continuity::Diffusion;
 use crate::terms::shifting::{Shifting, SurfaceDetector};
 use serde::{Deserialize, Serialize};
@@ -32,9 +32,17 @@ impl fmt::Display for CaseError {
 impl std::error::Error for CaseError {}
 
 pub(crate) fn err(field: &str, value: impl fmt::Display, allowed: &str) -> CaseError {
+    let mut value = value.to_string();
+    // A number's Display has every digit (1e300 prints 301 of them): very small or large ones
+    // in e notation, as the user would write them.
+    if let Ok(v) = value.parse::<f64>() {
+        if v != 0.0 && v.is_finite() && !(1e-4..1e9).contains(&v.abs()) {
+            value = format!("{v:e}");
+        }
+    }
     CaseError {
         field: field.into(),
-        value: value.to_string(),
+        value,
         allowed: allowed.into(),
     }
 }
@@ -187,9 +195,9 @@ pub struct BodyCfg {
     /// its own side (model.md, "Bodies thinner than the kernel"), default true.
     #[serde(default = "d_true")]
     pub thin_body_cut: bool,
-    /// Where the cut starts, as a fraction of L from the head (–); default (absent) automatic:
-    /// the thickest section, or aft of it the first where the body is thinner than the kernel
-    /// support 2h. The rigid towed foil's pressure force moves with it (docs/validation/fish.md,
+    /// Where the cut starts, as a fraction of L from the head (–); default (absent) set by
+    /// `thin_body_layout`: the thickest section (0.30 for NACA0012, 0 for a plate) or, with
+    /// `kernel`, the first section aft of it thinner than the kernel support 2h. The rigid towed foil's pressure force moves with it (docs/validation/fish.md,
     /// "Tried"): a knob for that study, not a tuning parameter.
     #[serde(default)]
     pub thin_body_cut_from: Option<f64>,
@@ -200,6 +208,11 @@ pub struct BodyCfg {
     /// "Tried"). A knob for that study, not a tuning parameter.
     #[serde(default)]
     pub thin_body_cut_to: Option<f64>,
+    /// Where the thin-body treatment lies: `kernel` (default; the cut moves with 2h) or `fixed`
+    /// (the same body at every resolution, ghosts to the tail tip) (`ThinBodyLayout`;
+    /// docs/validation/fish.md, "The same body at every resolution").
+    #[serde(default = "d_thin_body_layout")]
+    pub thin_body_layout: ThinBodyLayout,
     /// What fluid behind the tail (x > L in the body frame) sees of the cut part's per-side
     /// ghosts: `hidden` (default) or `own_side` (`TailGhosts`; docs/validation/fish.md, "Tried").
     #[serde(default = "d_tail_ghosts")]
@@ -228,6 +241,10 @@ fn d_pressure_form() -> PressureForm {
 
 fn d_pressure_reference() -> PressureReference {
     PressureReference::Ambient
+}
+
+fn d_thin_body_layout() -> ThinBodyLayout {
+    ThinBodyLayout::Kernel
 }
 
 fn d_tail_ghosts() -> TailGhosts {
@@ -1115,18 +1132,7 @@ impl Case {
                 Err(err(field, v, &format!("must be zero or a positive number ({unit})")))
             }
         }
-        if self.name.is_empty()
-            || !self
-                .name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
-        {
-            return Err(err(
-                "name",
-                format!("{:?}", self.name),
-                "must be non-empty: letters, digits, `_` or `-`",
-            ));
-        }
+        safe_name("name", &self.name, "-")?;
         let d = &self.domain;
         for k in 0..2 {
             let ax = ["x", "y"][k];
@@ -1145,6 +1151,13 @@ impl Case {
         nonneg("fluid.nu", self.fluid.nu, "m²/s")?;
         pos("fluid.u_ref", self.fluid.u_ref, "m/s")?;
         pos("fluid.c0_factor", self.fluid.c0_factor, "–")?;
+        if self.fluid.c0_factor < 1.0 {
+            return Err(err(
+                "fluid.c0_factor",
+                self.fluid.c0_factor,
+                "must be at least 1 (c0 ≥ U_ref; weak compressibility wants about 10)",
+            ));
+        }
         if let Some(l) = self.fluid.l_ref {
             pos("fluid.l_ref", l, "m")?;
         }
@@ -1249,8 +1262,31 @@ impl Case {
                 }
             }
         }
-        for (b, blk) in self.fluid_blocks().iter().enumerate() {
+        let blocks = self.fluid_blocks();
+        if blocks.len() > MAX_ENTRIES {
+            return Err(err(
+                "fluid.blocks",
+                blocks.len(),
+                &format!("at most {MAX_ENTRIES} blocks"),
+            ));
+        }
+        for (b, blk) in blocks.iter().enumerate() {
             let f = format!("fluid.blocks[{b}]");
+            // Two blocks that share area would fill it twice (twice the mass there).
+            if let Some(o) = blocks[..b].iter().position(|q| {
+                let w = blk[2].min(q[2]) - blk[0].max(q[0]);
+                let h = blk[3].min(q[3]) - blk[1].max(q[1]);
+                w > 1e-9 * dx && h > 1e-9 * dx
+            }) {
+                return Err(err(
+                    &f,
+                    format!("{blk:?}"),
+                    &format!(
+                        "overlaps fluid.blocks[{o}] = {:?}: blocks must not share area (it would be filled twice)",
+                        blocks[o]
+                    ),
+                ));
+            }
             if !(blk.iter().all(|v| v.is_finite()) && blk[2] > blk[0] && blk[3] > blk[1]) {
                 return Err(err(
                     &f,
@@ -1268,6 +1304,7 @@ impl Case {
                 ));
             }
         }
+        self.validate_budget()?;
         let s = &self.scheme;
         nonneg("scheme.diffusion.delta", s.diffusion.delta, "–")?;
         nonneg("scheme.shifting.r", s.shifting.r, "–")?;
@@ -1323,6 +1360,21 @@ impl Case {
                 ),
             ));
         }
+        let every = self.output_every();
+        let t_end = self.time.t_end;
+        if every.is_finite() && every > 0.0 && t_end.is_finite() && t_end > 0.0 && t_end / every > MAX_OUTPUT_ROWS {
+            return Err(err(
+                "output.every",
+                every,
+                &format!(
+                    "gives {:.3e} output rows to t_end = {t_end} s, more than {MAX_OUTPUT_ROWS:e}",
+                    t_end / every
+                ),
+            ));
+        }
+        if self.check.len() > MAX_ENTRIES {
+            return Err(err("check", self.check.len(), &format!("at most {MAX_ENTRIES} checks")));
+        }
         for (c, chk) in self.check.iter().enumerate() {
             if chk.gate && chk.min.is_none() && chk.max.is_none() {
                 return Err(err(
@@ -1369,10 +1421,23 @@ impl Case {
                     "has two walls",
                 ));
             }
+            safe_name(&format!("walls[{w}].name"), &wall.name, "-.")?;
             sides.push(wall.side);
         }
         self.validate_bodies()?;
+        if self.diagnostics.probes.len() > MAX_ENTRIES {
+            return Err(err(
+                "diagnostics.probes",
+                self.diagnostics.probes.len(),
+                &format!("at most {MAX_ENTRIES} probes"),
+            ));
+        }
         for (p, probe) in self.diagnostics.probes.iter().enumerate() {
+            let field = format!("diagnostics.probes[{p}].name");
+            safe_name(&field, &probe.name, "-.")?;
+            if self.diagnostics.probes[..p].iter().any(|q| q.name == probe.name) {
+                return Err(err(&field, format!("{:?}", probe.name), "two probes have this name"));
+            }
             let inside = |x: [f64; 2]| (0..2).all(|k| x[k] >= d.min[k] - 1e-9 && x[k] <= d.max[k] + 1e-9);
             let ends = [("at", Some(probe.at)), ("to", probe.to)];
             for (field, x) in ends {
@@ -1406,7 +1471,124 @@ impl Case {
     }
 }
 
+/// The most entries a case may list of probes, fluid blocks or checks.
+pub const MAX_ENTRIES: usize = 256;
+/// The most output rows (t_end / output.every) a run may write.
+pub const MAX_OUTPUT_ROWS: f64 = 1e6;
+/// The largest Verlet skin, as a fraction of h: a larger one only grows the neighbour lists.
+pub const MAX_SKIN: f64 = 1.0;
+/// Default particle budget (fluid and ghosts); `DELTAFISH_MAX_PARTICLES` or
+/// `deltafish --max-particles` raises it. The fish measured ≈ 1.2 kB of peak memory per particle
+/// (L/Δx 25 against 50: 32.6 and 106 MB for 22 580 and 85 006 particles), so the default
+/// budget is ≈ 6 GB.
+pub const DEFAULT_MAX_PARTICLES: u64 = 5_000_000;
+
+/// The particle budget: `DELTAFISH_MAX_PARTICLES` if set (the person running the program sets
+/// it, never the case file), else `DEFAULT_MAX_PARTICLES`.
+pub fn max_particles() -> u64 {
+    std::env::var("DELTAFISH_MAX_PARTICLES")
+        .ok()
+        .and_then(|v| v.trim().parse::<f64>().ok())
+        .filter(|v| v.is_finite() && *v >= 1.0)
+        .map_or(DEFAULT_MAX_PARTICLES, |v| v.min(1e15) as u64)
+}
+
+/// A name that becomes part of file names, series columns or recording entity paths: 1 to 64
+/// characters, ASCII letters, digits, `_` and the characters of `extra`, not starting with `.`.
+fn safe_name(field: &str, name: &str, extra: &str) -> Result<(), CaseError> {
+    let ok = (1..=64).contains(&name.len())
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || extra.contains(c));
+    if ok {
+        return Ok(());
+    }
+    let shown: String = name.chars().take(80).collect();
+    let more = if name.chars().count() > 80 { "…" } else { "" };
+    let allowed: String = extra.chars().map(|c| format!(", `{c}`")).collect();
+    Err(err(
+        field,
+        format!("{shown:?}{more}"),
+        &format!("must be 1–64 characters: letters, digits, `_`{allowed}; not starting with `.`"),
+    ))
+}
+
 impl Case {
+    /// What a case costs, checked before anything is built or written: particles (counted from
+    /// the geometry) against `max_particles()` and the Verlet skin (the output rows are checked
+    /// against `MAX_OUTPUT_ROWS` after the step budget).
+    fn validate_budget(&self) -> Result<(), CaseError> {
+        let dx = self.discretisation.dx;
+        let d = &self.domain;
+        if !(dx.is_finite() && dx > 0.0) {
+            return Ok(()); // refused with its own message below
+        }
+        let skin = self.discretisation.skin;
+        if skin.is_finite() && skin > MAX_SKIN {
+            return Err(err(
+                "discretisation.skin",
+                skin,
+                &format!("must be at most {MAX_SKIN} (fraction of h; a larger skin only grows the neighbour lists)"),
+            ));
+        }
+        let n = self.particle_estimate();
+        let limit = max_particles();
+        if n > limit as f64 {
+            return Err(err(
+                "discretisation.dx",
+                dx,
+                &format!(
+                    "gives about {n:.3e} particles (fluid and ghosts, domain {:?}–{:?} m), more than the budget of {limit} \
+                     (≈ {:.2e} GB); whoever runs it may raise the budget with --max-particles N or DELTAFISH_MAX_PARTICLES=N",
+                    d.min,
+                    d.max,
+                    n * 1.2e3 / 1e9
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// An upper estimate of the particles a case builds (fluid and ghosts), from the geometry
+    /// alone: every fluid block's lattice, the ghost layers of every wall, each body's outline
+    /// and per-side layers.
+    pub fn particle_estimate(&self) -> f64 {
+        let dx = self.discretisation.dx;
+        let d = &self.domain;
+        let layers = (self.derived().support / dx).ceil().max(1.0) + 1.0;
+        let size = [d.max[0] - d.min[0], d.max[1] - d.min[1]];
+        let cells = |a: f64| (a / dx).ceil() + 1.0;
+        let fluid: f64 = self
+            .fluid_blocks()
+            .iter()
+            .map(|b| cells(b[2] - b[0]) * cells(b[3] - b[1]))
+            .sum();
+        let walls: f64 = self
+            .walls
+            .iter()
+            .map(|w| match w.side {
+                Side::Left | Side::Right => cells(size[1]),
+                Side::Bottom | Side::Top => cells(size[0]),
+            } + 2.0 * layers)
+            .sum::<f64>()
+            * layers;
+        let bodies: f64 = self
+            .bodies
+            .iter()
+            .map(|b| {
+                let half = b.thickness.unwrap_or(0.12 * b.length) * 0.5 + dx;
+                cells(b.length) * (2.0 * half / dx + 2.0 * layers)
+            })
+            .sum();
+        let n = fluid + walls + bodies;
+        if n.is_finite() {
+            n
+        } else {
+            f64::INFINITY
+        }
+    }
+
     fn validate_bodies(&self) -> Result<(), CaseError> {
         let d = &self.domain;
         let dx = self.discretisation.dx;
@@ -1419,13 +1601,7 @@ impl Case {
         }
         for (b, body) in self.bodies.iter().enumerate() {
             let f = |k: &str| format!("bodies[{b}].{k}");
-            if body.name.is_empty() || !body.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
-                return Err(err(
-                    &f("name"),
-                    format!("{:?}", body.name),
-                    "must be non-empty: letters, digits or `_`",
-                ));
-            }
+            safe_name(&f("name"), &body.name, "")?;
             if names.contains(&body.name.as_str()) {
                 return Err(err(&f("name"), format!("{:?}", body.name), "two bodies have this name"));
             }
@@ -1522,13 +1698,43 @@ impl Case {
                 ));
             }
             if let Some(m) = body.mass {
-                if !(m.is_finite() && m > 0.0) {
-                    return Err(err(&f("mass"), m, "must be a positive number (kg/m)"));
+                // A body far lighter than the water it displaces is accelerated without bound by
+                // the first pressure it feels (added mass is not in the explicit coupling).
+                let area = match body.shape {
+                    Shape::Naca0012 => 0.0822 * body.length * body.length,
+                    Shape::Plate => body.thickness.unwrap_or(dx) * body.length,
+                };
+                let least = 0.01 * self.fluid.rho0 * area;
+                if !(m.is_finite() && m >= least) {
+                    return Err(err(
+                        &f("mass"),
+                        m,
+                        &format!(
+                            "must be at least 1 % of the displaced water's ρ0 A = {:.4e} kg/m",
+                            100.0 * least
+                        ),
+                    ));
                 }
             }
             if let Some(u) = &body.undulation {
                 if !(u.period.is_finite() && u.period > 0.0) {
                     return Err(err(&f("undulation.period"), u.period, "must be a positive number (s)"));
+                }
+                let Derived {
+                    dt_acoustic,
+                    dt_viscous,
+                    ..
+                } = self.derived();
+                let dt = dt_acoustic.min(dt_viscous);
+                if u.period < 20.0 * dt {
+                    return Err(err(
+                        &f("undulation.period"),
+                        u.period,
+                        &format!(
+                            "must be at least 20 time steps (20 Δt = {:.3e} s at this Δx and c0)",
+                            20.0 * dt
+                        ),
+                    ));
                 }
                 if !(u.wavelength.is_finite() && u.wavelength > 0.0) {
                     return Err(err(
@@ -1575,6 +1781,18 @@ fn apply_set(table: &mut toml::Table, arg: &str) -> Result<(), LoadError> {
         msg: "expected KEY=VALUE, e.g. time.t_end=2".into(),
     })?;
     let key = key.trim();
+    // The deepest case field is four parts (`scheme.shifting.r` and the like): a longer path
+    // can only be a mistake, and thousands of parts would nest tables past the stack.
+    if key.len() > 256 || key.split('.').count() > 8 {
+        return Err(LoadError::Set {
+            arg: format!("{}…", key.chars().take(60).collect::<String>()),
+            msg: format!(
+                "a key path has at most 8 dotted parts and 256 characters (this one: {} parts, {} characters)",
+                key.split('.').count(),
+                key.len()
+            ),
+        });
+    }
     let value = match format!("v = {}", raw.trim()).parse::<toml::Table>() {
         Ok(mut t) => t.remove("v").unwrap(),
         Err(_) => toml::Value::String(raw.trim().to_string()),

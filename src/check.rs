@@ -55,6 +55,59 @@ pub fn read_curve(path: &Path, t_col: &str, y_col: &str) -> Result<Vec<(f64, f64
     Ok(out.into_iter().map(|(t, x, n)| (t, x / n as f64)).collect())
 }
 
+/// The largest reference curve file read (bytes): a check's curve is a digitised figure.
+pub const MAX_CURVE_BYTES: u64 = 16 << 20;
+
+/// Validate a case's checks before anything runs: each quantity must be a column of the case's
+/// series, and each curve file (resolved against `case_dir`, then the working directory) must
+/// exist, be at most `MAX_CURVE_BYTES` and hold the named columns with at least two points.
+pub fn validate(case: &Case, case_dir: &Path) -> Result<(), crate::case::CaseError> {
+    let columns = crate::diagnostics::columns_of(case);
+    for (c, chk) in case.check.iter().enumerate() {
+        if !columns.iter().any(|col| col.name == chk.quantity) {
+            let names: Vec<&str> = columns.iter().map(|c| c.name.as_str()).collect();
+            return Err(crate::case::err(
+                &format!("check[{c}].quantity"),
+                format!("{:?}", chk.quantity),
+                &format!("must be a column of the series: {}", names.join(", ")),
+            ));
+        }
+        let Some(file) = &chk.curve else { continue };
+        if !matches!(chk.kind, CheckKind::Curve | CheckKind::MeanAbsDifference) {
+            continue;
+        }
+        let field = format!("check[{c}].curve");
+        let path = [case_dir.join(file), file.into()].into_iter().find(|p| p.is_file());
+        let Some(path) = path else {
+            return Err(crate::case::err(
+                &field,
+                file,
+                &format!("no such file (beside the case in {} or here)", case_dir.display()),
+            ));
+        };
+        let len = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(u64::MAX);
+        if len > MAX_CURVE_BYTES {
+            return Err(crate::case::err(
+                &field,
+                file,
+                &format!("is {len} bytes, more than {MAX_CURVE_BYTES}"),
+            ));
+        }
+        match read_curve(&path, &chk.curve_t, &chk.curve_y) {
+            Ok(pts) if pts.len() >= 2 => {}
+            Ok(pts) => {
+                return Err(crate::case::err(
+                    &field,
+                    file,
+                    &format!("has {} points; a curve needs at least 2", pts.len()),
+                ))
+            }
+            Err(e) => return Err(crate::case::err(&field, file, &e)),
+        }
+    }
+    Ok(())
+}
+
 /// Linear interpolation of a sorted curve at t; None outside its span.
 pub fn curve_at(curve: &[(f64, f64)], t: f64) -> Option<f64> {
     let j = curve.iter().position(|p| p.0 >= t)?;

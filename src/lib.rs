@@ -24,6 +24,7 @@ pub mod particles;
 pub mod run;
 pub mod scheme;
 pub mod setup;
+pub mod signals;
 pub mod terms;
 pub mod timestep;
 

@@ -16,6 +16,10 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
+    /// Particle budget (fluid and ghosts; default 5000000, ≈ 1.2 kB each): a case that needs
+    /// more is refused before anything is built. Also DELTAFISH_MAX_PARTICLES.
+    #[arg(long, global = true, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    max_particles: Option<u64>,
 }
 
 #[derive(clap::Args, Clone)]
@@ -82,14 +86,16 @@ enum Cmd {
     },
     /// Measure particle-steps per second of the full δ+ step on Taylor–Green.
     Bench {
-        /// Particle counts (comma-separated).
-        #[arg(long, value_delimiter = ',', default_value = "10000,100000")]
-        sizes: Vec<usize>,
-        /// Thread counts (comma-separated).
-        #[arg(long, value_delimiter = ',', default_value = "1,2")]
-        threads: Vec<usize>,
-        /// Timed steps per measurement (after 2 warm-up steps).
-        #[arg(long, default_value_t = 10)]
+        /// Particle counts (comma-separated), each 100 to 10⁸ (and within the particle budget).
+        #[arg(long, value_delimiter = ',', default_value = "10000,100000",
+              value_parser = clap::value_parser!(u64).range(100..=100_000_000))]
+        sizes: Vec<u64>,
+        /// Thread counts (comma-separated), each 1 to 1024.
+        #[arg(long, value_delimiter = ',', default_value = "1,2",
+              value_parser = clap::value_parser!(u64).range(1..=1024))]
+        threads: Vec<u64>,
+        /// Timed steps per measurement (after 2 warm-up steps), 1 to 10⁶.
+        #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
         steps: u64,
         /// Base case (default cases/taylor_green.toml).
         #[arg(long, default_value = "cases/taylor_green.toml")]
@@ -119,6 +125,11 @@ fn load(args: &CaseArgs) -> Result<Case, ExitCode> {
         eprintln!("error: {e}");
         ExitCode::from(2)
     })?;
+    let dir = args.case.parent().map(|p| p.to_path_buf()).unwrap_or_default();
+    if let Err(e) = deltafish::check::validate(&case, &dir) {
+        eprintln!("error: {e}");
+        return Err(ExitCode::from(2));
+    }
     for n in &case.notes.0 {
         eprintln!("note: {n}");
     }
@@ -203,6 +214,18 @@ fn sinks(v: &ViewArgs, dir: &std::path::Path, from_step: u64) -> Result<Vec<Box<
     Ok(vec![Box::new(sink)])
 }
 
+/// The exit code of a run's ending: 0 completed, 1 blow-up, 3 an output failed, 128 + the
+/// signal when interrupted (130 SIGINT, 143 SIGTERM, 129 SIGHUP). 2 (bad input) is returned
+/// before a run starts.
+fn exit_code(ending: &Ending) -> ExitCode {
+    match ending {
+        Ending::Completed => ExitCode::SUCCESS,
+        Ending::BlowUp(_) => ExitCode::from(1),
+        Ending::OutputFailed(_) => ExitCode::from(3),
+        Ending::Interrupted(sig) => ExitCode::from((128 + sig).clamp(0, 255) as u8),
+    }
+}
+
 fn run_case(case: &Case, dir: PathBuf, viewing: &ViewArgs) -> Result<run::Summary, ExitCode> {
     run_case_from(case, dir, viewing, None)
 }
@@ -214,7 +237,11 @@ fn run_case_from(
     resume: Option<(deltafish::scheme::Solver, deltafish::output::checkpoint::LoopState)>,
 ) -> Result<run::Summary, ExitCode> {
     check_viewer_flags(viewing)?;
-    ctrlc::set_handler(|| run::INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst)).ok();
+    deltafish::signals::install();
+    let _lock = deltafish::output::lock::acquire(&dir).map_err(|e| {
+        eprintln!("error: {e}");
+        ExitCode::from(2)
+    })?;
     let opts = Options {
         out_dir: Some(dir.clone()),
         progress: true,
@@ -230,17 +257,22 @@ fn run_case_from(
     let from_step = resume.as_ref().map_or(0, |(s, _)| s.step);
     let mut sinks = sinks(viewing, &dir, from_step)?;
     let summary = run::run_from(case, &opts, &mut sinks, resume).map_err(|e| {
-        eprintln!("error: cannot write the output directory {}: {e}", dir.display());
-        ExitCode::from(2)
+        eprintln!("error: writing the outputs in {} failed: {e}", dir.display());
+        ExitCode::from(3)
     })?;
     match &summary.ending {
         Ending::Completed => {}
-        Ending::Interrupted => eprintln!(
-            "interrupted at t = {:e} s; results so far are in {}",
+        Ending::Interrupted(sig) => eprintln!(
+            "interrupted ({}) at t = {:e} s; results so far are in {}",
+            deltafish::signals::name(*sig),
             summary.last("t").unwrap_or(0.0),
             dir.display()
         ),
         Ending::BlowUp(m) => eprintln!("error: {m}; results up to the last frame are in {}", dir.display()),
+        Ending::OutputFailed(m) => eprintln!(
+            "error: an output failed ({m}); the run stopped, what could be written is in {}",
+            dir.display()
+        ),
     }
     eprintln!(
         "{} steps, {} fluid particles, {:.1} s wall, {:.3e} particle-steps/s ({:.2} µs per particle-step); output in {}",
@@ -315,6 +347,10 @@ fn inspect(file: &std::path::Path) -> ExitCode {
                     }
                 );
             }
+            if let Some(problem) = d.problem {
+                eprintln!("error: {problem}; listed above is what could be read");
+                return ExitCode::from(1);
+            }
             ExitCode::SUCCESS
         }
         Err(e) => {
@@ -348,6 +384,13 @@ fn logging_cost(_case: &Case, _steps: u64) -> ExitCode {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Some(n) = cli.max_particles {
+        // Before any thread starts: the budget is read from the environment by case validation.
+        std::env::set_var("DELTAFISH_MAX_PARTICLES", n.to_string());
+    }
+    if matches!(cli.cmd, Cmd::Explain { .. } | Cmd::Inspect { .. } | Cmd::Bench { .. }) {
+        deltafish::signals::quiet_on_closed_stdout();
+    }
     match cli.cmd {
         Cmd::Explain { case } => {
             let case = match load(&case) {
@@ -377,8 +420,15 @@ fn main() -> ExitCode {
                 Ok(c) => c,
                 Err(e) => return e,
             };
+            let budget = deltafish::case::max_particles();
+            if let Some(&n) = sizes.iter().find(|&&n| n > budget) {
+                eprintln!(
+                    "error: --sizes {n} is more than the particle budget {budget}; raise it with --max-particles or DELTAFISH_MAX_PARTICLES"
+                );
+                return ExitCode::from(2);
+            }
             if let Some(n) = logging {
-                let case = deltafish::bench::taylor_green_case(*sizes.iter().max().unwrap_or(&100_000), &base);
+                let case = deltafish::bench::taylor_green_case(*sizes.iter().max().unwrap_or(&100_000) as usize, &base);
                 return logging_cost(&case, n);
             }
             println!(
@@ -386,9 +436,15 @@ fn main() -> ExitCode {
                 "particles", "threads", "steps", "seconds", "µs per particle-step"
             );
             for &n in &sizes {
-                let case = deltafish::bench::taylor_green_case(n, &base);
+                let case = deltafish::bench::taylor_green_case(n as usize, &base);
                 for &t in &threads {
-                    let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
+                    let pool = match rayon::ThreadPoolBuilder::new().num_threads(t as usize).build() {
+                        Ok(p) => p,
+                        Err(e) => {
+                            eprintln!("error: cannot start {t} threads (--threads): {e}");
+                            return ExitCode::from(2);
+                        }
+                    };
                     let r = pool.install(|| deltafish::bench::measure(&case, 2, steps));
                     println!(
                         "{:>10} {:>8} {:>6} {:>10.3} {:>22.3}",
@@ -404,9 +460,7 @@ fn main() -> ExitCode {
                 Err(e) => return e,
             };
             match run_case(&case, out_dir(&case, out), &view) {
-                Ok(s) if matches!(s.ending, Ending::BlowUp(_)) => ExitCode::from(1),
-                Ok(s) if s.ending == Ending::Interrupted => ExitCode::from(130),
-                Ok(_) => ExitCode::SUCCESS,
+                Ok(s) => exit_code(&s.ending),
                 Err(e) => e,
             }
         }
@@ -450,9 +504,7 @@ fn main() -> ExitCode {
                 dir.display()
             );
             match run_case_from(&case, dir, &view, Some((solver, lp))) {
-                Ok(s) if matches!(s.ending, Ending::BlowUp(_)) => ExitCode::from(1),
-                Ok(s) if s.ending == Ending::Interrupted => ExitCode::from(130),
-                Ok(_) => ExitCode::SUCCESS,
+                Ok(s) => exit_code(&s.ending),
                 Err(e) => e,
             }
         }
@@ -474,6 +526,9 @@ fn main() -> ExitCode {
                 Ok(s) => s,
                 Err(e) => return e,
             };
+            if matches!(summary.ending, Ending::Interrupted(_) | Ending::OutputFailed(_)) {
+                return exit_code(&summary.ending);
+            }
             let mut ok = summary.ending == Ending::Completed;
             let case_dir = case_path.parent().map(|p| p.to_path_buf()).unwrap_or_default();
             println!(

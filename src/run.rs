@@ -1,5 +1,5 @@
 //! Drive a case from t = 0 to t_end: build, step, sample at output times, feed the sinks, and
-//! leave a readable run directory whatever happens (blow-up, Ctrl-C).
+//! leave a readable run directory whatever happens (blow-up, a signal, a failed output).
 
 use crate::case::Case;
 use crate::diagnostics;
@@ -10,11 +10,7 @@ pub use crate::output::{Ending, Summary};
 use crate::scheme::Solver;
 use crate::setup;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
-
-/// Set by the Ctrl-C handler; the run loop stops cleanly at the next step.
-pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
 /// Options of one run.
 #[derive(Debug, Clone)]
@@ -101,8 +97,8 @@ pub fn run_from(
     let mut ending = Ending::Completed;
     let steps0 = solver.step;
     while solver.t < t_end - eps {
-        if INTERRUPTED.load(Ordering::SeqCst) {
-            ending = Ending::Interrupted;
+        if let Some(sig) = crate::signals::received() {
+            ending = Ending::Interrupted(sig);
             break;
         }
         if opts.max_steps.is_some_and(|m| solver.step >= m) {
@@ -118,15 +114,19 @@ pub fn run_from(
         if !case.bodies.is_empty() {
             lp.body_rows.push(diagnostics::step_row(&solver));
         }
-        for k in sinks.iter_mut() {
-            k.step(&solver, &lp)?;
+        // A failing output (disk full, EIO, a vanished directory) ends the run: the other sinks
+        // are still finished below, so run.json says how it ended.
+        let mut written = sinks.iter_mut().try_for_each(|k| k.step(&solver, &lp));
+        if written.is_ok() && solver.t >= t_out - eps {
+            written = sample(&mut solver, &mut sinks, true).and_then(|row| {
+                lp.rows.push(row);
+                lp.next_output += 1;
+                sinks.iter_mut().try_for_each(|k| k.sampled(&solver, &lp))
+            });
         }
-        if solver.t >= t_out - eps {
-            lp.rows.push(sample(&mut solver, &mut sinks, true)?);
-            lp.next_output += 1;
-            for k in sinks.iter_mut() {
-                k.sampled(&solver, &lp)?;
-            }
+        if let Err(e) = written {
+            ending = Ending::OutputFailed(e.to_string());
+            break;
         }
         progress.update(solver.t, solver.step, start.elapsed().as_secs_f64());
     }

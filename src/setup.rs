@@ -2,7 +2,7 @@
 
 use crate::body::fish::Undulation;
 use crate::body::naca::Naca;
-use crate::body::options::{Coupling, Dof};
+use crate::body::options::{Coupling, Dof, ThinBodyLayout};
 use crate::body::{column, fill_columns, Body, BodyForce, Inertia};
 use crate::case::BodyCfg;
 use crate::case::{
@@ -255,10 +255,45 @@ pub fn check(case: &Case) -> Result<(), CaseError> {
     let d = &case.domain;
     let dx = case.discretisation.dx;
     let support = case.derived().support;
+    // Series columns must be unique: a probe may not take a built-in column's name.
+    let columns = crate::diagnostics::columns_of(case);
+    for (p, probe) in case.diagnostics.probes.iter().enumerate() {
+        if columns.iter().filter(|c| c.name == probe.name).count() > 1 {
+            return Err(err(
+                &format!("diagnostics.probes[{p}].name"),
+                format!("{:?}", probe.name),
+                "is already a series column (docs/outputs.md lists them)",
+            ));
+        }
+    }
+    let built: Vec<Body> = case
+        .bodies
+        .iter()
+        .map(|c| self::body(c, case.fluid.rho0, dx, support))
+        .collect();
+    // Two bodies must not overlap at the start: a ghost inside its own outline may not lie in
+    // another's.
+    for (a, ba) in built.iter().enumerate() {
+        for (b, bb) in built.iter().enumerate().take(a) {
+            let inside = (0..ba.mat.len())
+                .map(|k| ba.ghost(k, 0.0).0)
+                .find(|&x| ba.contains(x, 0.0) && bb.contains(x, 0.0));
+            if let Some(x) = inside {
+                return Err(err(
+                    &format!("bodies[{a}].head"),
+                    format!("{:?}", case.bodies[a].head),
+                    &format!(
+                        "body `{}` overlaps body `{}` (bodies[{b}]) at ({:.4}, {:.4}) m: bodies must start apart",
+                        ba.name, bb.name, x.x, x.y
+                    ),
+                ));
+            }
+        }
+    }
     for (b, body) in case.bodies.iter().enumerate() {
         let f = |k: &str| format!("bodies[{b}].{k}");
         // The body's swept box, with the kernel support around it, must stay off the walls.
-        let (lo, hi) = self::body(body, case.fluid.rho0, dx, support).bounding_box(0.0);
+        let (lo, hi) = built[b].bounding_box(0.0);
         for k in 0..2 {
             let wall_lo = case.has_wall([Side::Left, Side::Bottom][k]);
             let wall_hi = case.has_wall([Side::Right, Side::Top][k]);
@@ -314,6 +349,22 @@ pub fn from_toml(text: &str, origin: &str, sets: &[String]) -> Result<Case, Load
     Ok(case)
 }
 
+/// Stations s (m) of the ghost columns of a cut body's part aft of `x_cut`: from the first fill
+/// column at or aft of `x_cut` (the fill's lattice s = (i + ½)Δx, so the two parts join at one
+/// spacing) to the tail tip s = L itself, evenly spaced as near Δx as fits, so that ghosts
+/// reach the tip at every resolution. Empty when `x_cut` ≥ L (no cut).
+pub fn cut_columns(x_cut: f64, l: f64, dx: f64) -> Vec<f64> {
+    if x_cut >= l {
+        return Vec::new();
+    }
+    let s0 = ((x_cut / dx - 0.5).ceil().max(0.0) + 0.5) * dx;
+    if l - s0 <= 0.25 * dx {
+        return vec![s0.min(l)];
+    }
+    let m = ((l - s0) / dx).round().max(1.0) as usize;
+    (0..=m).map(|j| s0 + (l - s0) * j as f64 / m as f64).collect()
+}
+
 /// The body of a case entry, with its ghosts' material points on a lattice of spacing `dx`
 /// (not yet placed in the particle arrays: `first` is set by the caller).
 pub fn body(c: &BodyCfg, rho0: f64, dx: f64, support: f64) -> Body {
@@ -341,18 +392,23 @@ pub fn body(c: &BodyCfg, rho0: f64, dx: f64, support: f64) -> Body {
         Some(n) => n.half_thickness(x),
         None => plate_half,
     };
+    // Where the cut starts: the given fraction of L; by default the thickest section (0.30 L
+    // for NACA0012, the head of a plate), with `kernel` layout the first section aft of it
+    // thinner than the kernel support 2h (so it moves with Δx), with `fixed` the thickest
+    // section itself at every resolution. Ahead of the thickest section the round nose must not
+    // be cut.
+    let fixed = c.thin_body_layout == ThinBodyLayout::Fixed;
+    let thickest = naca.as_ref().map_or(0.0, |n| n.thickest());
     let x_cut = match (c.thin_body_cut, c.thin_body_cut_from) {
         (false, _) => l,
         (true, Some(f)) => f * l,
+        (true, None) if fixed => thickest,
         (true, None) => {
-            // From the thickest section aft, the first x where 2 y_t < 2h.
             let m = 2000;
-            let xs = |k: usize| l * k as f64 / m as f64;
-            let k_max = (0..=m)
-                .max_by(|&a, &b| half(xs(a)).total_cmp(&half(xs(b))))
-                .unwrap_or(0);
-            let k_max = if naca.is_none() { 0 } else { k_max };
-            (k_max..=m).map(xs).find(|&x| 2.0 * half(x) < support).unwrap_or(l)
+            (0..=m)
+                .map(|k| l * k as f64 / m as f64)
+                .find(|&x| x >= thickest && 2.0 * half(x) < support)
+                .unwrap_or(l)
         }
     };
     // Ghosts: ahead of x_cut the fill of the outline, seen from both sides; from x_cut aft
@@ -374,13 +430,23 @@ pub fn body(c: &BodyCfg, rho0: f64, dx: f64, support: f64) -> Body {
             side.push(0);
         }
     }
-    let ni = (l / dx).ceil() as usize;
-    for i in 0..ni {
-        let s = (i as f64 + 0.5) * dx;
-        if s < x_cut {
+    let stations = if fixed {
+        cut_columns(x_cut, l, dx)
+    } else {
+        (0..(l / dx).ceil() as usize)
+            .map(|i| (i as f64 + 0.5) * dx)
+            .filter(|&s| s >= x_cut)
+            .collect()
+    };
+    for s in stations {
+        let yt = half(s);
+        if fixed && s >= l {
+            // The tip: one ghost on the midline, seen from both sides (no pressure jump at a
+            // sharp trailing edge) and by the fluid behind the tail.
+            mat.push(V2::new(s, 0.0));
+            side.push(0);
             continue;
         }
-        let yt = half(s);
         if s > x_cut_end {
             // Aft of the cut's end: the column's fill, at least one ghost on the midline,
             // seen from both sides (so the pressure jump falls to zero there).

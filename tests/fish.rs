@@ -304,6 +304,65 @@ fn behind_the_tail_fluid_sees_one_side_s_ghosts_or_none() {
 }
 
 #[test]
+fn the_same_body_is_cut_at_every_resolution_and_ghosts_reach_the_tail_tip() {
+    // A resolution study must refine one geometry: with `thin_body_layout = "fixed"` the cut
+    // starts at the thickest section (0.30 L) whatever Δx (with `kernel`, the default, it moves
+    // with 2h: 0.30, 0.665, 0.855 L at L/Δx 25, 50, 100), and the ghost columns run to the tail
+    // tip itself (with `kernel` they stop Δx/2 short), spaced
+    // within a few percent of Δx and joining the nose's fill at one spacing; the tip column is
+    // one ghost on the midline, seen from both sides.
+    let case = load("cases/fish.toml", &["bodies[0].thin_body_layout=\"fixed\""]);
+    let mut cuts = Vec::new();
+    for n in [25.0, 37.0, 50.0, 100.0, 200.0, 400.0] {
+        let dx = L / n;
+        let b = deltafish::setup::body(&case.bodies[0], case.fluid.rho0, dx, 4.0 * dx);
+        cuts.push(b.x_cut / L);
+        let tip = b.mat.iter().map(|m| m.x).fold(0.0, f64::max);
+        assert!(
+            L - tip <= 0.25 * dx,
+            "L/Δx {n}: the last ghost is {:.3} Δx short of the tip",
+            (L - tip) / dx
+        );
+        let at_tip: Vec<_> = (0..b.mat.len())
+            .filter(|&k| b.mat[k].x == tip)
+            .map(|k| (b.side[k], b.mat[k].y))
+            .collect();
+        assert_eq!(at_tip, vec![(0, 0.0)], "L/Δx {n}: one midline ghost at the tip");
+        let mut cols: Vec<f64> = (0..b.mat.len())
+            .filter(|&k| b.side[k] != 0)
+            .map(|k| b.mat[k].x)
+            .collect();
+        cols.dedup();
+        cols.push(tip);
+        for sd in [1i8, -1] {
+            let last = (0..b.mat.len())
+                .filter(|&k| b.side[k] == sd && b.mat[k].x == cols[cols.len() - 2])
+                .count();
+            assert_eq!(last, 4, "L/Δx {n}: side {sd} has its four layers next to the tip");
+        }
+        for w in cols.windows(2) {
+            let gap = (w[1] - w[0]) / dx;
+            assert!((0.95..=1.05).contains(&gap), "L/Δx {n}: columns {gap:.3} Δx apart");
+        }
+        let fill_end = (0..b.mat.len())
+            .filter(|&k| b.side[k] == 0 && b.mat[k].x < b.x_cut)
+            .map(|k| b.mat[k].x)
+            .fold(0.0, f64::max);
+        let join = (cols[0] - fill_end) / dx;
+        assert!(
+            (join - 1.0).abs() < 1e-9,
+            "L/Δx {n}: fill and cut columns {join:.3} Δx apart"
+        );
+    }
+    for c in &cuts {
+        assert!(
+            (c - 0.30).abs() < 1e-3 && (c - cuts[0]).abs() < 1e-12,
+            "cut starts {cuts:?} × L"
+        );
+    }
+}
+
+#[test]
 fn a_cut_that_ends_ahead_of_the_tail_lets_the_last_part_be_seen_from_both_sides() {
     // `thin_body_cut_to = 0.9`: fluid pairs crossing the midline are cut at 0.6 L but not at
     // 0.95 L, and aft of 0.9 L the columns are one fill on the midline (side 0), seen from both

@@ -112,10 +112,9 @@ pub struct Body {
     /// Area of the outline (m²).
     pub area: f64,
     pub no_slip: bool,
-    /// The thin-body cut acts on pairs crossing the midline at x ≥ `x_cut` (m): from the
-    /// thickest section to the tail, where the body is thinner than the kernel support 2h.
-    /// Ahead of it the body is thick enough to keep the two sides apart by itself (and the
-    /// round nose must not be cut: fluid ahead of it sees both halves). L = no cut.
+    /// The thin-body cut acts on pairs crossing the midline at x ≥ `x_cut` (m), from the
+    /// thickest section or aft of it (`ThinBodyLayout`) to the tail. Ahead of it the round nose
+    /// must not be cut (fluid ahead of it sees both halves). L = no cut.
     pub x_cut: f64,
     /// Where the cut ends (m, ≤ L; `bodies.thin_body_cut_to`): aft of it the body is one fill
     /// seen from both sides.
@@ -483,6 +482,19 @@ impl Body {
 
     /// Lab position, velocity and acceleration of ghost k at time t, with the frame's current
     /// X, V, A (analytic derivatives, model.md "The fish").
+    /// Whether lab point r lies inside the deformed outline at its last placement, at time t.
+    pub fn contains(&self, r: V2, t: f64) -> bool {
+        let q = self.to_body(r);
+        if !(0.0..=self.length).contains(&q.x) {
+            return false;
+        }
+        let half = match &self.naca {
+            Some(n) => n.half_thickness(q.x),
+            None => self.plate_half,
+        };
+        (q.y - self.midline(q.x, t)).abs() < half
+    }
+
     pub fn ghost(&self, k: usize, t: f64) -> (V2, V2, V2) {
         self.material_point(self.mat[k], t)
     }

@@ -50,6 +50,16 @@ impl Naca {
             .max(0.0)
     }
 
+    /// x (m) of the thickest section (0.2998 c for NACA0012), on a grid of c/2000.
+    pub fn thickest(&self) -> f64 {
+        let m = 2000;
+        let xs = |k: usize| self.chord * k as f64 / m as f64;
+        (0..=m)
+            .map(xs)
+            .max_by(|&a, &b| self.half_thickness(a).total_cmp(&self.half_thickness(b)))
+            .unwrap_or(0.0)
+    }
+
     /// Whether the body-frame point (x, y) lies inside the section.
     pub fn contains(&self, x: f64, y: f64) -> bool {
         (0.0..=self.chord).contains(&x) && y.abs() < self.half_thickness(x)

@@ -89,6 +89,22 @@ pub enum TailGhosts {
     OwnSide,
 }
 
+/// Where a cut body's thin-body treatment lies (`bodies.thin_body_layout`).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ThinBodyLayout {
+    /// The cut starts where the body gets thinner than the kernel support 2h (at the thickest
+    /// section or aft of it), so it moves with Δx (0.30, 0.665, 0.855 L at L/Δx 25, 50, 100 for
+    /// NACA0012); the ghost columns lie on the fill's lattice s = (i + ½)Δx, the last Δx/2 short
+    /// of the tail tip.
+    Kernel,
+    /// The same body at every resolution: the cut starts at the thickest section (0.30 L); the
+    /// ghost columns run from the fill's lattice at the cut to the tail tip, evenly spaced as
+    /// near Δx as fits, and the tip column is one ghost on the midline, seen from both sides
+    /// and by the fluid behind the tail.
+    Fixed,
+}
+
 /// Coupling of a body's free degrees of freedom to its ghosts' pressure (`bodies.coupling`).
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]

@@ -5,7 +5,11 @@
 //! index, array lengths), then raw little-endian arrays in a fixed order: every particle field,
 //! the neighbour lists' build positions (so the lists are rebuilt identical), each body's frame
 //! state and forces, and the series rows written so far (series.csv and bodies.csv), so that a
-//! resumed run writes the same files as an uninterrupted one.
+//! resumed run writes the same files as an uninterrupted one; last, the FNV-1a 64 of every byte
+//! before it (format 3). A file is checked before anything is built from it: its length against
+//! the header's array sizes, the checksum, the embedded case (the same validation and particle
+//! budget as a case file), the particle kinds and bodies against what that case builds, and the
+//! range of every scalar.
 
 use crate::case::Case;
 use crate::particles::{Kind, SurfaceClass};
@@ -16,17 +20,28 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// Checkpoint format version.
-pub const FORMAT: u32 = 2;
+pub const FORMAT: u32 = 3;
 
-/// FNV-1a 64 of a text (the resolved case).
-pub fn hash(text: &str) -> String {
+/// FNV-1a 64 of bytes.
+fn fnv1a(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf29ce484222325;
-    for b in text.bytes() {
+    for &b in bytes {
         h ^= b as u64;
         h = h.wrapping_mul(0x100000001b3);
     }
-    format!("{h:016x}")
+    h
 }
+
+/// FNV-1a 64 of a text (the resolved case).
+pub fn hash(text: &str) -> String {
+    format!("{:016x}", fnv1a(text.as_bytes()))
+}
+
+/// Payload bytes per particle (five u64 fields, eleven f64 and six V2: `write`), per body, and
+/// per neighbour-list build position.
+const PARTICLE_BYTES: u64 = 200;
+const BODY_BYTES: u64 = 264;
+const BUILD_BYTES: u64 = 16;
 
 #[derive(Serialize, Deserialize)]
 struct Header {
@@ -201,6 +216,8 @@ pub fn write(path: &Path, case: &Case, s: &Solver, lp: &LoopState) -> std::io::R
             w.f(v);
         }
     }
+    let sum = fnv1a(&w.0);
+    w.u(sum);
     let tmp = path.with_extension("tmp");
     std::fs::write(&tmp, &w.0)?;
     std::fs::rename(&tmp, path)
@@ -211,14 +228,27 @@ pub fn write(path: &Path, case: &Case, s: &Solver, lp: &LoopState) -> std::io::R
 /// `expect_case`: refuse the checkpoint unless its case is this one.
 pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Solver, LoopState), CheckpointError> {
     let ps = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| CheckpointError::Io {
-        path: ps.clone(),
-        source: e,
-    })?;
     let fmt = |msg: &str| CheckpointError::Format {
         path: ps.clone(),
         msg: msg.into(),
     };
+    // No checkpoint within the particle budget is larger than this: refuse before reading.
+    let largest = crate::case::max_particles().saturating_mul(PARTICLE_BYTES + BUILD_BYTES) + (4 << 30);
+    let len = std::fs::metadata(path)
+        .map_err(|e| CheckpointError::Io {
+            path: ps.clone(),
+            source: e,
+        })?
+        .len();
+    if len > largest {
+        return Err(fmt(&format!(
+            "{len} bytes, more than a checkpoint within the particle budget can be ({largest})"
+        )));
+    }
+    let bytes = std::fs::read(path).map_err(|e| CheckpointError::Io {
+        path: ps.clone(),
+        source: e,
+    })?;
     let nl = bytes
         .iter()
         .position(|&b| b == b'\n')
@@ -234,6 +264,35 @@ pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Solver, Lo
     }
     if hash(&h.case_toml) != h.case_hash {
         return Err(fmt("the stored case does not match its hash (the file is damaged)"));
+    }
+    // The payload's length from the header's sizes, in checked arithmetic, against the file.
+    let sizes = [
+        h.n as u64,
+        h.bodies as u64,
+        h.series_rows as u64,
+        h.series_cols as u64,
+        h.body_rows as u64,
+        h.body_cols as u64,
+    ];
+    let expect = (|| {
+        let [n, b, sr, sc, br, bc] = sizes;
+        let rows = sr.checked_mul(sc)?.checked_add(br.checked_mul(bc)?)?.checked_mul(8)?;
+        n.checked_mul(PARTICLE_BYTES + BUILD_BYTES)?
+            .checked_add(b.checked_mul(BODY_BYTES)?)?
+            .checked_add(rows)?
+            .checked_add(8)
+    })();
+    let have = (bytes.len() - nl - 1) as u64;
+    if expect != Some(have) {
+        return Err(fmt(&format!(
+            "its header's sizes (n {}, bodies {}, series {}×{}, body rows {}×{}) need {} payload bytes; the file has {have} (truncated or damaged)",
+            h.n, h.bodies, h.series_rows, h.series_cols, h.body_rows, h.body_cols,
+            expect.map_or("more than 2⁶⁴".to_string(), |e| e.to_string())
+        )));
+    }
+    let (body, tail) = bytes.split_at(bytes.len() - 8);
+    if fnv1a(body) != u64::from_le_bytes(tail.try_into().unwrap()) {
+        return Err(fmt("its checksum does not match its contents (the file is damaged)"));
     }
     if let Some(c) = expect_case {
         let ours = hash(&c.to_toml());
@@ -251,27 +310,74 @@ pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Solver, Lo
         path: ps.clone(),
         msg: e.to_string(),
     })?;
+    let every = case.output_every();
+    let scalars_ok = h.t.is_finite()
+        && (0.0..=case.time.t_end * (1.0 + 1e-9)).contains(&h.t)
+        && h.dt.is_finite()
+        && h.dt > 0.0
+        && h.dt_stable.is_finite()
+        && h.dt_stable > 0.0
+        && h.t_stage.is_finite()
+        && h.ke0.is_finite()
+        && h.step <= case.time.max_steps
+        && h.next_output as f64 <= case.time.t_end / every + 2.0
+        && h.series_rows as u64 <= h.next_output + 1
+        && h.body_rows as u64 <= h.step + 1;
+    if !scalars_ok {
+        return Err(fmt(&format!(
+            "t = {}, Δt = {}, step {}, next output {} or its row counts lie outside what its case allows (0 ≤ t ≤ t_end = {}, step ≤ time.max_steps)",
+            h.t, h.dt, h.step, h.next_output, case.time.t_end
+        )));
+    }
+    if h.n as f64 > case.particle_estimate() {
+        return Err(fmt(&format!("{} particles, more than its case builds", h.n)));
+    }
     let mut s = crate::setup::build(&case);
     if s.parts.len() != h.n || s.parts.n_fluid != h.n_fluid || s.bodies.len() != h.bodies {
         return Err(fmt("particle counts differ from what its case builds"));
     }
+    let built_kind = s.parts.kind.clone();
+    let built_body = s.parts.body.clone();
+    let mut seen = vec![false; h.n];
+    // Where a particle of this case can be: the domain grown by ten kernel supports (wall
+    // ghosts lie outside it, a fluid particle leaving it ends the run).
+    let reach = 10.0 * case.derived().support;
+    let lo = [case.domain.min[0] - reach, case.domain.min[1] - reach];
+    let hi = [case.domain.max[0] + reach, case.domain.max[1] + reach];
     let mut r = R(&bytes[nl + 1..], 0);
     let e = |m: String| fmt(&m);
     {
         let p = &mut s.parts;
         for i in 0..h.n {
-            p.id[i] = r.u().map_err(e)? as u32;
+            let id = r.u().map_err(e)?;
+            if id >= h.n as u64 || std::mem::replace(&mut seen[id as usize], true) {
+                return Err(fmt(&format!("particle {i}: id {id} repeated or outside 0..{}", h.n)));
+            }
+            p.id[i] = id as u32;
             p.kind[i] = match r.u().map_err(e)? {
                 0 => Kind::Fluid,
                 1 => Kind::Wall,
-                _ => Kind::Body,
+                2 => Kind::Body,
+                k => return Err(fmt(&format!("particle {i}: kind {k} (0 fluid, 1 wall, 2 body)"))),
             };
-            p.body[i] = r.u().map_err(e)? as u16;
-            p.no_slip[i] = r.u().map_err(e)? != 0;
+            let body = r.u().map_err(e)?;
+            if p.kind[i] != built_kind[i] || body != built_body[i] as u64 {
+                return Err(fmt(&format!(
+                    "particle {i}: kind {:?}, body {body}; its case builds {:?}, body {} there",
+                    p.kind[i], built_kind[i], built_body[i]
+                )));
+            }
+            p.body[i] = body as u16;
+            p.no_slip[i] = match r.u().map_err(e)? {
+                0 => false,
+                1 => true,
+                v => return Err(fmt(&format!("particle {i}: no_slip {v} (0 or 1)"))),
+            };
             p.class[i] = match r.u().map_err(e)? {
                 0 => SurfaceClass::Interior,
                 1 => SurfaceClass::NearSurface,
-                _ => SurfaceClass::FreeSurface,
+                2 => SurfaceClass::FreeSurface,
+                c => return Err(fmt(&format!("particle {i}: class {c} (0, 1 or 2)"))),
             };
             p.x[i] = r.v().map_err(e)?;
             p.u[i] = r.v().map_err(e)?;
@@ -288,6 +394,15 @@ pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Solver, Lo
             p.l[i] = l;
             p.normal[i] = r.v().map_err(e)?;
             p.grad_rho[i] = r.v().map_err(e)?;
+            let (x, u) = (p.x[i], p.u[i]);
+            let in_reach = x.x >= lo[0] && x.x <= hi[0] && x.y >= lo[1] && x.y <= hi[1];
+            if !(in_reach && u.x.is_finite() && u.y.is_finite() && p.rho[i] > 0.0 && p.m[i] > 0.0 && p.p[i].is_finite())
+            {
+                return Err(fmt(&format!(
+                    "particle {i}: x = ({:e}, {:e}), u = ({:e}, {:e}), ρ = {:e}, m = {:e}, p = {:e} outside what a run can reach",
+                    x.x, x.y, u.x, u.y, p.rho[i], p.m[i], p.p[i]
+                )));
+            }
         }
     }
     let x_build: Vec<V2> = (0..h.n).map(|_| r.v()).collect::<Result<_, _>>().map_err(e)?;

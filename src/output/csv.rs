@@ -3,22 +3,42 @@
 //! flushed at each output time); a header of `name [unit]`.
 
 use crate::diagnostics::Column;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 pub struct SeriesWriter {
-    out: BufWriter<std::fs::File>,
-    /// Flush after every row (series.csv) or only on `flush` (bodies.csv, one row per step).
+    out: std::fs::File,
+    path: PathBuf,
+    /// Rows formatted and not yet written.
+    pending: String,
+    /// Bytes of whole rows on disk: a failed write is cut back to it, so no row is torn.
+    len: u64,
+    /// Write after every row (series.csv) or only on `flush` (bodies.csv, one row per step).
     eager: bool,
+}
+
+/// An I/O error with the file it happened on.
+pub fn at(path: &Path, e: std::io::Error) -> std::io::Error {
+    std::io::Error::new(e.kind(), format!("{}: {e}", path.display()))
 }
 
 impl SeriesWriter {
     pub fn create(path: &Path, columns: &[Column]) -> std::io::Result<Self> {
-        let mut out = BufWriter::new(std::fs::File::create(path)?);
+        let mut open = std::fs::OpenOptions::new();
+        open.write(true).create(true).truncate(true);
+        #[cfg(unix)]
+        std::os::unix::fs::OpenOptionsExt::custom_flags(&mut open, libc::O_NOFOLLOW);
+        let out = open.open(path).map_err(|e| at(path, e))?;
         let header: Vec<String> = columns.iter().map(|c| format!("{} [{}]", c.name, c.unit)).collect();
-        writeln!(out, "{}", header.join(","))?;
-        out.flush()?;
-        Ok(Self { out, eager: true })
+        let mut w = Self {
+            out,
+            path: path.to_path_buf(),
+            pending: header.join(",") + "\n",
+            len: 0,
+            eager: true,
+        };
+        w.flush()?;
+        Ok(w)
     }
 
     /// As `create`, flushed only by `flush` (and on drop).
@@ -28,17 +48,39 @@ impl SeriesWriter {
         Ok(w)
     }
 
+    /// Write the pending rows; on failure cut the file back to its last whole row.
     pub fn flush(&mut self) -> std::io::Result<()> {
-        self.out.flush()
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        match self.out.write_all(self.pending.as_bytes()) {
+            Ok(()) => {
+                self.len += self.pending.len() as u64;
+                self.pending.clear();
+                Ok(())
+            }
+            Err(e) => {
+                self.pending.clear();
+                self.out.set_len(self.len).ok();
+                Err(at(&self.path, e))
+            }
+        }
     }
 
     pub fn row(&mut self, values: &[f64]) -> std::io::Result<()> {
         let cells: Vec<String> = values.iter().map(|v| format!("{v:e}")).collect();
-        writeln!(self.out, "{}", cells.join(","))?;
+        self.pending.push_str(&cells.join(","));
+        self.pending.push('\n');
         if self.eager {
-            self.out.flush()?;
+            self.flush()?;
         }
         Ok(())
+    }
+}
+
+impl Drop for SeriesWriter {
+    fn drop(&mut self) {
+        self.flush().ok();
     }
 }
 

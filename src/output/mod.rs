@@ -11,6 +11,7 @@
 pub mod checkpoint;
 pub mod csv;
 pub mod frame;
+pub mod lock;
 pub mod record;
 #[cfg(feature = "rerun")]
 pub mod rerun;
@@ -27,7 +28,10 @@ use std::path::Path;
 #[derive(Debug, Clone, PartialEq)]
 pub enum Ending {
     Completed,
-    Interrupted,
+    /// Stopped by a signal (its number: `signals`).
+    Interrupted(i32),
+    /// An output could not be written (its message names the file and the error).
+    OutputFailed(String),
     BlowUp(String),
 }
 
@@ -37,8 +41,14 @@ impl Ending {
     pub fn describe(&self, s: &Solver) -> String {
         match self {
             Ending::Completed => "completed".to_string(),
-            Ending::Interrupted => format!("interrupted (Ctrl-C) at t = {:e} s, step {}", s.t, s.step),
+            Ending::Interrupted(sig) => format!(
+                "interrupted ({}) at t = {:e} s, step {}",
+                crate::signals::name(*sig),
+                s.t,
+                s.step
+            ),
             Ending::BlowUp(m) => m.clone(),
+            Ending::OutputFailed(m) => format!("output failed at t = {:e} s, step {}: {m}", s.t, s.step),
         }
     }
 }

@@ -54,8 +54,9 @@ fn write_run_json(dir: &Path, case: &Case, summary: Option<&Summary>) -> std::io
     if let Some(s) = summary {
         v["ending"] = json!(match &s.ending {
             Ending::Completed => "completed".to_string(),
-            Ending::Interrupted => "interrupted".to_string(),
+            Ending::Interrupted(sig) => format!("interrupted ({})", crate::signals::name(*sig)),
             Ending::BlowUp(m) => format!("blow-up: {m}"),
+            Ending::OutputFailed(m) => format!("output failed: {m}"),
         });
         v["steps"] = json!(s.steps);
         v["wall_seconds"] = json!(s.wall_seconds);

@@ -10,12 +10,91 @@ pub struct Decoded {
     pub chunks: Vec<Chunk>,
     /// Chunks of the blueprint store(s) sent with the recording.
     pub blueprint_chunks: usize,
+    /// Why the recording is incomplete, if it is (`Framing::problem`).
+    pub problem: Option<String>,
+}
+
+/// What the framing of an `.rrd` file says before anything is decoded (Rerun 0.36's layout:
+/// a 12-byte stream header `RRF2…`, messages of a 16-byte header (kind, length) and their
+/// payload, an end message, and a stream footer ending `RRF2FOOT` + 4 bytes).
+#[derive(Debug, PartialEq)]
+pub struct Framing {
+    /// Messages before the end message.
+    pub messages: usize,
+    /// Bytes of whole messages from the start (what can be decoded).
+    pub whole_bytes: u64,
+    /// What is wrong with it, if anything: cut short, or a message longer than the file.
+    pub problem: Option<String>,
+}
+
+/// Walk an `.rrd` file's message headers without reading their payloads: a message claiming
+/// more bytes than the file has left is an error (so decoding never allocates beyond the file's
+/// size), and a stream without its end is reported as incomplete.
+pub fn framing(path: &Path) -> Result<Framing, String> {
+    use std::io::{Read, Seek, SeekFrom};
+    let p = path.display();
+    let mut f = std::fs::File::open(path).map_err(|e| format!("cannot open {p}: {e}"))?;
+    let len = f.metadata().map_err(|e| format!("{p}: {e}"))?.len();
+    if len == 0 {
+        return Err(format!("{p} is empty"));
+    }
+    let mut head = [0u8; 12];
+    f.read_exact(&mut head)
+        .map_err(|_| format!("{p} is too short to be a recording ({len} bytes)"))?;
+    if &head[..4] != b"RRF2" {
+        return Err(format!("{p} is not a Rerun recording (it does not start with RRF2)"));
+    }
+    let mut at = 12u64;
+    let mut messages = 0;
+    while len - at >= 16 {
+        let mut h = [0u8; 16];
+        f.read_exact(&mut h).map_err(|e| format!("{p}: {e}"))?;
+        let kind = u64::from_le_bytes(h[..8].try_into().unwrap());
+        let n = u64::from_le_bytes(h[8..].try_into().unwrap());
+        if n > len - at - 16 {
+            return Ok(Framing {
+                messages,
+                whole_bytes: at,
+                problem: Some(format!(
+                    "{p} is damaged or cut short: message {messages} at byte {at} claims {n} bytes, and {} are left",
+                    len - at - 16
+                )),
+            });
+        }
+        if kind == 0 {
+            let end = at;
+            at += 16 + n;
+            let mut tail = [0u8; 12];
+            let complete = len - at >= 12
+                && f.seek(SeekFrom::End(-12)).is_ok()
+                && f.read_exact(&mut tail).is_ok()
+                && &tail[..8] == b"RRF2FOOT";
+            return Ok(Framing {
+                messages,
+                whole_bytes: end,
+                problem: (!complete).then(|| format!("{p} is cut short: its end-of-stream footer is incomplete")),
+            });
+        }
+        at += 16 + n;
+        messages += 1;
+        f.seek(SeekFrom::Start(at)).map_err(|e| format!("{p}: {e}"))?;
+    }
+    Ok(Framing {
+        messages,
+        whole_bytes: at,
+        problem: Some(format!(
+            "{p} is cut short after {messages} messages: no end of stream (the recording was not finished)"
+        )),
+    })
 }
 
 /// Decode a whole `.rrd` file.
+/// A recording cut short decodes up to its last whole message, with `problem` saying so.
 pub fn read(path: &Path) -> Result<Decoded, String> {
+    use std::io::Read;
+    let framing = framing(path)?;
     let file = std::fs::File::open(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
-    let dec = re_log_encoding::DecoderApp::decode_eager(std::io::BufReader::new(file))
+    let dec = re_log_encoding::DecoderApp::decode_eager(std::io::BufReader::new(file.take(framing.whole_bytes)))
         .map_err(|e| format!("{} is not a readable recording: {e}", path.display()))?;
     let mut chunks = Vec::new();
     let mut blueprint_chunks = 0;
@@ -33,6 +112,7 @@ pub fn read(path: &Path) -> Result<Decoded, String> {
     Ok(Decoded {
         chunks,
         blueprint_chunks,
+        problem: framing.problem,
     })
 }
 
