@@ -34,6 +34,10 @@ struct CaseArgs {
 /// Where a run's frames go.
 #[derive(clap::Args, Clone, Default)]
 struct ViewArgs {
+    /// Refuse an output directory that holds a previous run's outputs, instead of clearing the
+    /// files that run's manifest (run.json's `files`) lists.
+    #[arg(long)]
+    no_clobber: bool,
     /// No viewer and no recording: series only.
     #[arg(long, conflicts_with_all = ["spawn", "connect", "save"])]
     headless: bool,
@@ -117,6 +121,9 @@ enum Cmd {
     Explain {
         #[command(flatten)]
         case: CaseArgs,
+        /// Print everything as one JSON document (run.json's `derived`) instead of tables.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -242,6 +249,14 @@ fn run_case_from(
         eprintln!("error: {e}");
         ExitCode::from(2)
     })?;
+    // A new run clears the previous run's files (its manifest); a resumed one goes on in its
+    // own directory.
+    if resume.is_none() {
+        deltafish::output::lock::clear_previous(&dir, viewing.no_clobber).map_err(|e| {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        })?;
+    }
     let opts = Options {
         out_dir: Some(dir.clone()),
         progress: true,
@@ -284,6 +299,50 @@ fn run_case_from(
         dir.display()
     );
     Ok(summary)
+}
+
+/// The bodies of `explain`, one row each.
+fn print_bodies(bodies: &serde_json::Value) {
+    let Some(list) = bodies.as_array().filter(|l| !l.is_empty()) else {
+        return;
+    };
+    println!(
+        "  bodies\n    {:<12} {:>6} {:>10} {:>10} {:>7} {:>11} {:<10} {:<9} {:>9} {:>9}",
+        "name", "L/Δx", "area m²", "kg/m", "ghosts", "cut (× L)", "free", "coupling", "2h_max m", "f Hz"
+    );
+    let num = |v: &serde_json::Value, p: usize| v.as_f64().map_or("-".to_string(), |x| format!("{x:.p$}"));
+    for b in list {
+        let free: Vec<&str> = b["free"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|f| f.as_str())
+            .collect();
+        let cut = match (
+            b["thin_body_cut_from_x_over_l"].as_f64(),
+            b["thin_body_cut_to_x_over_l"].as_f64(),
+        ) {
+            (Some(a), Some(z)) if a < 1.0 => format!("{a:.3}–{z:.3}"),
+            _ => "none".to_string(),
+        };
+        println!(
+            "    {:<12} {:>6} {:>10} {:>10} {:>7} {:>11} {:<10} {:<9} {:>9} {:>9}",
+            b["name"].as_str().unwrap_or(""),
+            num(&b["l_over_dx"], 1),
+            num(&b["area_m2"], 5),
+            num(&b["mass_kg_per_m"], 3),
+            b["ghosts"],
+            cut,
+            if free.is_empty() {
+                "held".to_string()
+            } else {
+                free.join(",")
+            },
+            b["coupling"].as_str().unwrap_or(""),
+            num(&b["tail_peak_to_peak_m"], 4),
+            num(&b["tail_beat_frequency_hz"], 3),
+        );
+    }
 }
 
 /// The closed tank's acoustic modes and where the swimmers' tail-beat harmonics fall among them.
@@ -392,18 +451,23 @@ fn main() -> ExitCode {
         deltafish::signals::quiet_on_closed_stdout();
     }
     match cli.cmd {
-        Cmd::Explain { case } => {
+        Cmd::Explain { case, json } => {
             let case = match load(&case) {
                 Ok(c) => c,
                 Err(e) => return e,
             };
             let d = deltafish::explain::derived(&case);
+            if json {
+                println!("{}", serde_json::to_string_pretty(&d).unwrap_or_default());
+                return ExitCode::SUCCESS;
+            }
             println!("case {}", case.name);
-            for (k, v) in d.as_object().unwrap() {
-                if k != "tank_acoustic_modes" {
+            for (k, v) in d.as_object().into_iter().flatten() {
+                if k != "tank_acoustic_modes" && k != "bodies" {
                     println!("  {k:<20} {v}");
                 }
             }
+            print_bodies(&d["bodies"]);
             print_tank_modes(&d["tank_acoustic_modes"]);
             ExitCode::SUCCESS
         }

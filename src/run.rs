@@ -135,7 +135,7 @@ pub fn run_from(
     let n_fluid = solver.parts.n_fluid;
     let summary = Summary {
         columns: diagnostics::columns_of(case),
-        rows: std::mem::take(&mut lp.rows),
+        rows: lp.rows.clone(),
         ending,
         steps: solver.step,
         n_fluid,
@@ -146,6 +146,7 @@ pub fn run_from(
         case,
         solver: &solver,
         summary: &summary,
+        loop_state: &lp,
     };
     // Every sink is finished, even after one fails; the first error is returned.
     let mut result = Ok(());

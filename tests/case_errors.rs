@@ -199,6 +199,34 @@ fn a_set_without_equals_is_refused() {
 }
 
 #[test]
+fn explain_prints_bodies_as_rows_and_json_on_request() {
+    let out = Command::new(env!("CARGO_BIN_EXE_deltafish"))
+        .args(["explain", "cases/fish_school.toml"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let s = String::from_utf8_lossy(&out.stdout);
+    let rows: Vec<&str> = s
+        .lines()
+        .filter(|l| l.trim_start().starts_with("leader") || l.trim_start().starts_with("follower"))
+        .collect();
+    assert_eq!(rows.len(), 2, "one row per body: {s}");
+    assert!(
+        rows.iter()
+            .all(|r| r.contains("25.0") && r.contains("0.300–1.000") && r.contains("3.597")),
+        "{rows:?}"
+    );
+    assert!(!s.contains("{\""), "no JSON in the table: {s}");
+    let out = Command::new(env!("CARGO_BIN_EXE_deltafish"))
+        .args(["explain", "cases/fish_school.toml", "--json"])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("--json prints JSON");
+    assert_eq!(v["bodies"].as_array().map(|b| b.len()), Some(2));
+    assert!(v["n_fluid"].as_u64().unwrap() > 10_000);
+}
+
+#[test]
 fn explain_prints_derived_quantities() {
     let out = Command::new(env!("CARGO_BIN_EXE_deltafish"))
         .args(["explain", "cases/taylor_green.toml"])

@@ -1,9 +1,12 @@
-//! A bounded random-mutation fuzz of the case loader: mutated versions of every case file (and
-//! random `--set` overrides) must load or be refused with an error, never panic. Runs for about
-//! three seconds with a fixed seed, so CI is repeatable.
+//! A bounded random-mutation fuzz of the case loader and the checkpoint reader: mutated versions
+//! of every case file (and random `--set` overrides), and checkpoints whose header fields are
+//! mutated (with the checksum recomputed, so the field checks are what must refuse them), load
+//! or are refused with an error, never panic. A fixed count of cases with a fixed seed, so CI is
+//! repeatable (about two seconds on two cores).
 
+mod common;
+use common::{fnv1a, only_checkpoint};
 use rand::{Rng, SeedableRng};
-use std::time::{Duration, Instant};
 
 const TOKENS: &[&str] = &[
     "0",
@@ -54,8 +57,18 @@ const KEYS: &[&str] = &[
     "domain.max",
     "domain.periodic",
     "output.every",
+    "output.checkpoint_every",
     "walls",
     "diagnostics.probes",
+    "diagnostics.probes[0].name",
+    "bodies[0].name",
+    "bodies[0].mass",
+    "bodies[0].head",
+    "bodies[0].undulation.period",
+    "bodies[0].thin_body_layout",
+    "fluid.c0_factor",
+    "check[0].quantity",
+    "check[0].curve",
     "name",
 ];
 
@@ -68,9 +81,8 @@ fn mutated_cases_never_panic_the_loader() {
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))
         .map(|p| std::fs::read_to_string(p).unwrap())
         .collect();
-    let t0 = Instant::now();
     let (mut tries, mut loaded) = (0u64, 0u64);
-    while t0.elapsed() < Duration::from_secs(3) {
+    for _ in 0..20_000 {
         let base = &bases[rng.gen_range(0..bases.len())];
         let mut text: Vec<char> = base.chars().collect();
         for _ in 0..rng.gen_range(1..4) {
@@ -113,5 +125,64 @@ fn mutated_cases_never_panic_the_loader() {
         tries += 1;
     }
     eprintln!("fuzz: {tries} mutated cases, {loaded} loaded, none panicked");
-    assert!(tries > 1000);
+    assert!(loaded > 100, "the mutations are too heavy: {loaded} of {tries} loaded");
+}
+
+#[test]
+fn mutated_checkpoint_headers_never_panic_the_reader() {
+    let dir = std::env::temp_dir().join(format!("deltafish-fuzz-ckpt-{}", std::process::id()));
+    let sets: Vec<String> = ["time.t_end=0.02", "output.every=0.01", "output.checkpoint_every=0.02"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let case = deltafish::setup::load(std::path::Path::new("cases/taylor_green.toml"), &sets).unwrap();
+    let opts = deltafish::run::Options {
+        out_dir: Some(dir.clone()),
+        progress: false,
+        max_steps: None,
+    };
+    deltafish::run::run(&case, &opts).unwrap();
+    let (good, nl) = only_checkpoint(&dir);
+    let header: serde_json::Value = serde_json::from_slice(&good[..nl]).unwrap();
+    let fields: Vec<String> = header.as_object().unwrap().keys().cloned().collect();
+    let values: Vec<serde_json::Value> = vec![
+        0.into(),
+        (-1).into(),
+        1.into(),
+        u64::MAX.into(),
+        (1u64 << 40).into(),
+        (-1e300).into(),
+        1e300.into(),
+        0.5.into(),
+        "".into(),
+        "x".into(),
+        serde_json::Value::Null,
+        true.into(),
+    ];
+    let mut rng = rand::rngs::StdRng::seed_from_u64(26);
+    let path = dir.join("fuzz.dfc");
+    let mut refused = 0;
+    for _ in 0..300 {
+        let mut h = header.clone();
+        for _ in 0..rng.gen_range(1..3) {
+            let f = &fields[rng.gen_range(0..fields.len())];
+            h[f] = values[rng.gen_range(0..values.len())].clone();
+        }
+        let mut bytes = serde_json::to_vec(&h).unwrap();
+        bytes.extend_from_slice(&good[nl..good.len() - 8]);
+        let sum = fnv1a(&bytes);
+        bytes.extend_from_slice(&sum.to_le_bytes());
+        std::fs::write(&path, &bytes).unwrap();
+        let r = std::panic::catch_unwind(|| deltafish::output::checkpoint::read(&path, None).map(|_| ()));
+        match r {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => {
+                assert!(e.to_string().contains("fuzz.dfc"), "{e}");
+                refused += 1;
+            }
+            Err(_) => panic!("the checkpoint reader panicked on header {h}"),
+        }
+    }
+    assert!(refused > 250, "{refused} of 300 refused");
+    std::fs::remove_dir_all(&dir).ok();
 }

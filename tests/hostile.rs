@@ -3,6 +3,8 @@
 //! 1 GB (the default fish, run or explained, fits in 0.4 GB: measured with prlimit); signals end
 //! a run as an interrupted run with exit 128 + the signal; a closed stdout ends `explain` quietly.
 
+mod common;
+use common::{fnv1a, only_checkpoint, wait_for_rows};
 use std::process::{Command, Stdio};
 
 /// The address-space limit every hostile input runs under (bytes).
@@ -266,11 +268,7 @@ fn long_run(dir: &std::path::Path) -> std::process::Child {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let t0 = std::time::Instant::now();
-    while std::fs::read_to_string(dir.join("series.csv")).map_or(0, |s| s.lines().count()) < 2 {
-        assert!(t0.elapsed().as_secs() < 60, "the run never wrote its first row");
-        std::thread::sleep(std::time::Duration::from_millis(50));
-    }
+    wait_for_rows(dir, 2);
     child
 }
 
@@ -297,6 +295,53 @@ fn sigterm_and_sighup_end_a_run_as_an_interrupted_run() {
         assert!(text.ends_with('\n'), "{name}: the last row is whole");
         std::fs::remove_dir_all(&dir).ok();
     }
+}
+
+/// A run of `args` whose files may not grow past `limit` bytes (RLIMIT_FSIZE, SIGXFSZ ignored:
+/// writes past it fail with EFBIG, as a full disk fails them with ENOSPC).
+#[cfg(unix)]
+fn run_with_file_size_limit(args: &[&str], limit: u64) -> std::process::Output {
+    use std::os::unix::process::CommandExt;
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_deltafish"));
+    cmd.args(args);
+    unsafe {
+        cmd.pre_exec(move || {
+            libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+            let lim = libc::rlimit {
+                rlim_cur: limit,
+                rlim_max: limit,
+            };
+            libc::setrlimit(libc::RLIMIT_FSIZE, &lim);
+            Ok(())
+        });
+    }
+    cmd.output().unwrap()
+}
+
+#[cfg(unix)]
+#[test]
+fn a_recording_that_cannot_be_written_stops_the_run_with_exit_3() {
+    // Each Taylor–Green frame is ≈ 0.2 MB of recording: at a 1 MB limit the recording fails
+    // within a few frames while series.csv (a few kB) still fits.
+    let dir = tempdir("rrd-full");
+    let d = dir.to_string_lossy().into_owned();
+    let out = run_with_file_size_limit(
+        &[
+            "run",
+            "cases/taylor_green.toml",
+            "--out",
+            &d,
+            "--set",
+            "time.t_end=1.0",
+            "--set",
+            "output.every=0.005",
+        ],
+        1 << 20,
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("recording.rrd") && !err.contains("panicked"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[cfg(unix)]
@@ -395,16 +440,6 @@ fn a_planted_symlink_is_refused_and_its_target_left_untouched() {
     }
 }
 
-/// FNV-1a 64, as the checkpoint's trailer.
-fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf29ce484222325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x100000001b3);
-    }
-    h
-}
-
 /// A checkpoint whose header (the first line's JSON) `edit` changes, with its checksum
 /// recomputed, so that only the field checks can refuse it.
 fn resealed(file: &[u8], edit: impl Fn(&mut serde_json::Value)) -> Vec<u8> {
@@ -436,14 +471,7 @@ fn hostile_checkpoints_are_refused_before_anything_is_built() {
         "output.checkpoint_every=0.02",
     ]);
     assert_eq!(code, Some(0), "{err}");
-    let good_path = std::fs::read_dir(dir.join("checkpoints"))
-        .unwrap()
-        .next()
-        .unwrap()
-        .unwrap()
-        .path();
-    let good = std::fs::read(&good_path).unwrap();
-    let nl = good.iter().position(|&b| b == b'\n').unwrap();
+    let (good, nl) = only_checkpoint(&dir);
     let mut flipped = good.clone();
     flipped[nl + 100] ^= 0x40;
     let case_with = |from: &str, to: &str| {
@@ -562,5 +590,128 @@ fn inspect_reports_empty_truncated_and_lying_recordings() {
         err.contains("claims 5368709120 bytes") && !err.contains("memory"),
         "{err}"
     );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[cfg(unix)]
+#[test]
+fn sigterm_with_checkpoints_on_leaves_a_checkpoint_that_resumes_bit_for_bit() {
+    let sets = [
+        "discretisation.dx=0.01",
+        "time.t_end=0.3",
+        "output.every=0.01",
+        "output.checkpoint_every=0.3",
+    ];
+    let run_args = |dir: &std::path::Path| {
+        let mut a: Vec<String> = ["run", "cases/taylor_green.toml", "--headless", "--out"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        a.push(dir.to_string_lossy().into_owned());
+        for s in sets {
+            a.extend(["--set".to_string(), s.to_string()]);
+        }
+        a
+    };
+    let whole = tempdir("ck-whole");
+    let out = Command::new(env!("CARGO_BIN_EXE_deltafish"))
+        .args(run_args(&whole))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let cut = tempdir("ck-cut");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_deltafish"))
+        .args(run_args(&cut))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    wait_for_rows(&cut, 4);
+    Command::new("kill")
+        .args(["-15", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert_eq!(child.wait().unwrap().code(), Some(143));
+    let cps: Vec<_> = std::fs::read_dir(cut.join("checkpoints"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(
+        cps.len(),
+        1,
+        "one checkpoint, where the signal stopped the run: {cps:?}"
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_deltafish"))
+        .args(["resume", &cps[0].to_string_lossy(), "--headless"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        std::fs::read(whole.join("series.csv")).unwrap(),
+        std::fs::read(cut.join("series.csv")).unwrap(),
+        "the interrupted and resumed run's series equals the uninterrupted one"
+    );
+    std::fs::remove_dir_all(&whole).ok();
+    std::fs::remove_dir_all(&cut).ok();
+}
+
+#[test]
+fn a_reused_directory_is_cleared_by_its_manifest_and_a_foreign_file_is_refused() {
+    let dir = tempdir("reuse");
+    let d = dir.to_string_lossy().into_owned();
+    // A file no deltafish run wrote, under an output name: refused, left as it was.
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("series.csv"), b"mine").unwrap();
+    let (code, err) = short_run(&d);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("series.csv") && err.contains("did not create"), "{err}");
+    assert_eq!(std::fs::read(dir.join("series.csv")).unwrap(), b"mine");
+    std::fs::remove_file(dir.join("series.csv")).unwrap();
+    // A run with a recording and checkpoints, then a headless one without: the first run's
+    // recording and checkpoints go, and the manifest lists what is there.
+    let (code, err) = deltafish_limited(&[
+        "run",
+        "cases/taylor_green.toml",
+        "--out",
+        &d,
+        "--set",
+        "time.t_end=0.02",
+        "--set",
+        "output.checkpoint_every=0.02",
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(dir.join("recording.rrd").exists() && dir.join("checkpoints").read_dir().unwrap().count() == 1);
+    let (code, err) = deltafish_limited(&[
+        "run",
+        "cases/taylor_green.toml",
+        "--out",
+        &d,
+        "--headless",
+        "--no-clobber",
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--no-clobber") && dir.join("recording.rrd").exists(),
+        "{err}"
+    );
+    let (code, err) = short_run(&d);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        !dir.join("recording.rrd").exists(),
+        "the previous run's recording was cleared"
+    );
+    assert_eq!(
+        dir.join("checkpoints").read_dir().unwrap().count(),
+        0,
+        "and its checkpoints"
+    );
+    let run: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
+    let files: Vec<&str> = run["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap())
+        .collect();
+    assert_eq!(files, ["case.toml", "run.json", "series.csv"], "the manifest");
     std::fs::remove_dir_all(&dir).ok();
 }

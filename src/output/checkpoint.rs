@@ -505,4 +505,20 @@ impl super::Sink for CheckpointSink {
         }
         Ok(())
     }
+
+    /// An interrupted run (a signal) leaves a checkpoint of the step it stopped at, so that
+    /// `resume` goes on from there as if it had never stopped.
+    fn finish(&mut self, end: &super::Finish<'_>) -> std::io::Result<()> {
+        let Some(case) = &self.case else { return Ok(()) };
+        if matches!(end.summary.ending, super::Ending::Interrupted(_)) {
+            let s = end.solver;
+            write(
+                &self.dir.join(format!("step_{:08}.dfc", s.step)),
+                case,
+                s,
+                end.loop_state,
+            )?;
+        }
+        Ok(())
+    }
 }

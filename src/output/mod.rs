@@ -109,6 +109,8 @@ pub struct Finish<'a> {
     pub case: &'a Case,
     pub solver: &'a Solver,
     pub summary: &'a Summary,
+    /// The run loop's state where it stopped (an interrupt's final checkpoint needs it).
+    pub loop_state: &'a LoopState,
 }
 
 /// A consumer of a run's output. Every method but `sample` does nothing by default.

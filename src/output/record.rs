@@ -63,5 +63,21 @@ fn write_run_json(dir: &Path, case: &Case, summary: Option<&Summary>) -> std::io
         v["particle_steps_per_second"] = json!(s.particle_steps_per_second);
         v["rows"] = json!(s.rows.len());
     }
+    // The manifest (output::lock): at the start the files the run writes first, at the end
+    // every output file in the directory (the next run clears exactly these).
+    let mut files = match summary {
+        None => {
+            let mut f = vec!["case.toml".to_string(), "run.json".into(), "series.csv".into()];
+            if !case.bodies.is_empty() {
+                f.push("bodies.csv".into());
+            }
+            f
+        }
+        Some(_) => super::lock::outputs_present(dir),
+    };
+    if !files.iter().any(|f| f == "run.json") {
+        files.push("run.json".into());
+    }
+    v["files"] = json!(files);
     std::fs::write(dir.join("run.json"), serde_json::to_string_pretty(&v).unwrap() + "\n")
 }

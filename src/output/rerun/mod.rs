@@ -14,7 +14,7 @@ use rerun::external::arrow::array::{ArrayRef, Float32Array, UInt8Array};
 use rerun::{RecordingStream, RecordingStreamBuilder};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
@@ -87,6 +87,9 @@ struct Stream {
 pub const LIVE_QUEUE: usize = 2;
 /// Frames the recording channel holds before the solver waits for the disk.
 pub const RECORD_QUEUE: usize = 16;
+/// Frames between the recording's flushes: Rerun's file writer reports a failed write (disk full)
+/// only to a flush, so the logger flushes this often and the run stops at the failure.
+pub const RECORD_FLUSH_EVERY: u64 = 16;
 
 /// The Rerun sink (recording and/or live).
 pub struct RerunSink {
@@ -97,6 +100,8 @@ pub struct RerunSink {
     finished: bool,
     /// Clamped shifts already reported in `/log`.
     clamped_reported: u64,
+    /// Why the recording failed (the file and the error), once it has.
+    failed: Arc<Mutex<Option<String>>>,
 }
 
 impl RerunSink {
@@ -104,13 +109,15 @@ impl RerunSink {
     pub fn new(save: Option<&Path>, live: Option<Live>) -> Result<Self, String> {
         let recording_id = format!("deltafish-{}", std::process::id());
         let dropped = Arc::new(AtomicU64::new(0));
+        let failed = Arc::new(Mutex::new(None));
         let mut streams = Vec::new();
         if let Some(path) = save {
             let rec = RecordingStreamBuilder::new("deltafish")
                 .recording_id(recording_id.clone())
                 .save(path)
                 .map_err(|e| format!("cannot record to {}: {e}", path.display()))?;
-            streams.push(Self::spawn_logger(rec, RECORD_QUEUE, false, None));
+            let watch = Some((path.display().to_string(), failed.clone()));
+            streams.push(Self::spawn_logger(rec, RECORD_QUEUE, false, None, watch));
         }
         if let Some(live) = live {
             let b = RecordingStreamBuilder::new("deltafish").recording_id(recording_id);
@@ -125,7 +132,7 @@ impl RerunSink {
                         .map_err(|e| format!("cannot connect to the viewer at {url}: {e}"))?
                 }
             };
-            streams.push(Self::spawn_logger(rec, LIVE_QUEUE, true, Some(dropped.clone())));
+            streams.push(Self::spawn_logger(rec, LIVE_QUEUE, true, Some(dropped.clone()), None));
         }
         Ok(RerunSink {
             streams,
@@ -134,10 +141,25 @@ impl RerunSink {
             started: false,
             finished: false,
             clamped_reported: 0,
+            failed,
         })
     }
 
-    fn spawn_logger(rec: RecordingStream, cap: usize, lossy: bool, dropped: Option<Arc<AtomicU64>>) -> Stream {
+    /// The recording's failure, as an I/O error naming the file.
+    fn failure(&self) -> std::io::Result<()> {
+        match self.failed.lock().map(|f| f.clone()) {
+            Ok(Some(m)) => Err(std::io::Error::other(m)),
+            _ => Ok(()),
+        }
+    }
+
+    fn spawn_logger(
+        rec: RecordingStream,
+        cap: usize,
+        lossy: bool,
+        dropped: Option<Arc<AtomicU64>>,
+        watch: Option<(String, Arc<Mutex<Option<String>>>)>,
+    ) -> Stream {
         let (tx, rx) = bounded(cap);
         let (done_tx, done) = bounded(1);
         let thread = std::thread::Builder::new()
@@ -147,7 +169,7 @@ impl RerunSink {
                 "rerun-record".into()
             })
             .spawn(move || {
-                logger(rec, rx, dropped);
+                logger(rec, rx, dropped, watch);
                 let _ = done_tx.send(());
             })
             .expect("spawn logger thread");
@@ -250,12 +272,12 @@ impl Sink for RerunSink {
             self.started = true;
         }
         self.frame(&f);
-        Ok(())
+        self.failure()
     }
 
     fn finish(&mut self, end: &Finish<'_>) -> std::io::Result<()> {
         self.end(&end.summary.ending.describe(end.solver));
-        Ok(())
+        self.failure()
     }
 }
 
@@ -265,7 +287,22 @@ impl Drop for RerunSink {
     }
 }
 
-fn logger(rec: RecordingStream, rx: Receiver<Msg>, dropped: Option<Arc<AtomicU64>>) {
+/// The logger thread of one stream. `watch`: the recording's path and where to put the error of
+/// a failed flush (then the logger stops and the sink reports it).
+fn logger(
+    rec: RecordingStream,
+    rx: Receiver<Msg>,
+    dropped: Option<Arc<AtomicU64>>,
+    watch: Option<(String, Arc<Mutex<Option<String>>>)>,
+) {
+    let fail = |e: &dyn std::fmt::Display| {
+        if let Some((path, failed)) = &watch {
+            if let Ok(mut f) = failed.lock() {
+                f.get_or_insert_with(|| format!("{path}: the recording could not be written ({e})"));
+            }
+        }
+    };
+    let mut frames = 0u64;
     // Only the timelines of recording.md: `step` and `sim_time`.
     rec.set_log_time_enabled(false);
     rec.set_log_tick_enabled(false);
@@ -280,6 +317,13 @@ fn logger(rec: RecordingStream, rx: Receiver<Msg>, dropped: Option<Arc<AtomicU64
             Msg::Frame(f) => {
                 if let Some(i) = &info {
                     log_frame(&rec, i, &f);
+                    frames += 1;
+                    if watch.is_some() && frames.is_multiple_of(RECORD_FLUSH_EVERY) {
+                        if let Err(e) = rec.flush_blocking() {
+                            fail(&e);
+                            return;
+                        }
+                    }
                     if let Some(d) = &dropped {
                         let n = d.load(Ordering::Relaxed);
                         if n > reported {
@@ -312,8 +356,8 @@ fn logger(rec: RecordingStream, rx: Receiver<Msg>, dropped: Option<Arc<AtomicU64
         // Never block on a viewer that went away: leak the stream rather than drop it (its Drop
         // would flush without a deadline).
         std::mem::forget(rec);
-    } else {
-        let _ = rec.flush_blocking();
+    } else if let Err(e) = rec.flush_blocking() {
+        fail(&e);
     }
 }
 
