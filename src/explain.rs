@@ -50,7 +50,8 @@ pub fn derived(case: &Case) -> serde_json::Value {
                     .map(|k| {
                         let fk = k as f64 * f;
                         // Every mode up to twice fk (indices m ≤ 4 fk Lx / c0).
-                        let upto = |l: f64| (4.0 * fk * l / p.eos.c0).ceil() as u32 + 1;
+                        // (At most 512 each: the case's checks keep fk within a few hundred modes.)
+                        let upto = |l: f64| ((4.0 * fk * l / p.eos.c0).ceil() as u32 + 1).min(512);
                         let m = tank_modes(size, p.eos.c0, [upto(size[0]), upto(size[1])])
                             .into_iter()
                             .min_by(|a, b| (a.2 - fk).abs().total_cmp(&(b.2 - fk).abs()))

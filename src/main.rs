@@ -245,17 +245,35 @@ fn run_case_from(
 ) -> Result<run::Summary, ExitCode> {
     check_viewer_flags(viewing)?;
     deltafish::signals::install();
-    let _lock = deltafish::output::lock::acquire(&dir).map_err(|e| {
-        eprintln!("error: {e}");
+    // A refusal before the run starts leaves nothing behind: the lock file it made, and the
+    // directory if it made that too.
+    let existed = dir.exists();
+    let had_lock = dir.join(".deltafish.lock").exists();
+    let undo = || {
+        if !had_lock {
+            std::fs::remove_file(dir.join(".deltafish.lock")).ok();
+        }
+        if !existed {
+            std::fs::remove_dir(&dir).ok();
+        }
+    };
+    let refuse = |msg: String| {
+        eprintln!("error: {msg}");
+        undo();
         ExitCode::from(2)
+    };
+    let _lock = deltafish::output::lock::acquire(&dir).map_err(|e| match e {
+        // Another run's lock file is not ours to remove.
+        deltafish::output::lock::Refusal::Busy { .. } => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+        e => refuse(e.to_string()),
     })?;
     // A new run clears the previous run's files (its manifest); a resumed one goes on in its
     // own directory.
     if resume.is_none() {
-        deltafish::output::lock::clear_previous(&dir, viewing.no_clobber).map_err(|e| {
-            eprintln!("error: {e}");
-            ExitCode::from(2)
-        })?;
+        deltafish::output::lock::clear_previous(&dir, viewing.no_clobber).map_err(|e| refuse(e.to_string()))?;
     }
     let opts = Options {
         out_dir: Some(dir.clone()),
@@ -266,11 +284,13 @@ fn run_case_from(
         let probe = dir.join(".deltafish-write-test");
         std::fs::write(&probe, b"").and_then(|_| std::fs::remove_file(&probe))
     }) {
-        eprintln!("error: cannot write the output directory {}: {e}", dir.display());
-        return Err(ExitCode::from(2));
+        return Err(refuse(format!(
+            "cannot write the output directory {}: {e}",
+            dir.display()
+        )));
     }
     let from_step = resume.as_ref().map_or(0, |(s, _)| s.step);
-    let mut sinks = sinks(viewing, &dir, from_step)?;
+    let mut sinks = sinks(viewing, &dir, from_step).inspect_err(|_| undo())?;
     let summary = run::run_from(case, &opts, &mut sinks, resume).map_err(|e| {
         eprintln!("error: writing the outputs in {} failed: {e}", dir.display());
         ExitCode::from(3)

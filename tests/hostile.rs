@@ -237,6 +237,13 @@ fn a_closed_stdout_ends_explain_quietly() {
     assert!(err.is_empty(), "quiet: {err}");
 }
 
+/// `deltafish run cases/taylor_green.toml --out DIR ARGS...` under the address-space limit.
+fn tg(dir: &str, args: &[&str]) -> (Option<i32>, String) {
+    let mut a = vec!["run", "cases/taylor_green.toml", "--out", dir];
+    a.extend_from_slice(args);
+    deltafish_limited(&a)
+}
+
 /// A Taylor–Green run to t = 0.01 s into `dir`, under the address-space limit.
 fn short_run(dir: &str) -> (Option<i32>, String) {
     deltafish_limited(&[
@@ -349,24 +356,20 @@ fn a_recording_that_cannot_be_written_stops_the_run_with_exit_3() {
 fn a_full_disk_stops_the_run_with_exit_3_and_whole_rows() {
     // RLIMIT_FSIZE stands in for a full disk wherever the test runs (no mount needed): writes
     // past 16 kB fail with EFBIG (SIGXFSZ ignored, as a full disk gives ENOSPC, not a signal).
-    use std::os::unix::process::CommandExt;
     let dir = tempdir("fsize");
     let d = dir.to_string_lossy().into_owned();
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_deltafish"));
-    cmd.args(["run", "cases/taylor_green.toml", "--headless", "--out", &d])
-        .args(["--set", "output.every=0.0005", "--set", "time.t_end=0.5"]);
-    unsafe {
-        cmd.pre_exec(|| {
-            libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
-            let lim = libc::rlimit {
-                rlim_cur: 16 << 10,
-                rlim_max: 16 << 10,
-            };
-            libc::setrlimit(libc::RLIMIT_FSIZE, &lim);
-            Ok(())
-        });
-    }
-    let out = cmd.output().unwrap();
+    let args = [
+        "run",
+        "cases/taylor_green.toml",
+        "--headless",
+        "--out",
+        &d,
+        "--set",
+        "output.every=0.0005",
+        "--set",
+        "time.t_end=0.5",
+    ];
+    let out = run_with_file_size_limit(&args, 16 << 10);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "{err}");
     assert!(err.contains("series.csv") && !err.contains("panicked"), "{err}");
@@ -382,6 +385,28 @@ fn a_full_disk_stops_the_run_with_exit_3_and_whole_rows() {
         "{}",
         run["ending"]
     );
+    // A checkpoint (≈ 0.5 MB) that cannot be written: exit 3 naming it, no .tmp left.
+    let out = run_with_file_size_limit(
+        &[
+            "run",
+            "cases/taylor_green.toml",
+            "--headless",
+            "--out",
+            &d,
+            "--set",
+            "output.checkpoint_every=0.02",
+        ],
+        100 << 10,
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains(".dfc"), "{err}");
+    let left: Vec<_> = std::fs::read_dir(dir.join("checkpoints"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name())
+        .collect();
+    assert!(left.is_empty(), "nothing left in checkpoints/: {left:?}");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -542,16 +567,7 @@ fn hostile_checkpoints_are_refused_before_anything_is_built() {
 fn inspect_reports_empty_truncated_and_lying_recordings() {
     let dir = tempdir("inspect");
     let d = dir.to_string_lossy().into_owned();
-    let (code, err) = deltafish_limited(&[
-        "run",
-        "cases/taylor_green.toml",
-        "--out",
-        &d,
-        "--set",
-        "time.t_end=0.05",
-        "--set",
-        "output.every=0.01",
-    ]);
+    let (code, err) = tg(&d, &["--set", "time.t_end=0.05", "--set", "output.every=0.01"]);
     assert_eq!(code, Some(0), "{err}");
     let good = std::fs::read(dir.join("recording.rrd")).unwrap();
     let inspect = |name: &str, bytes: &[u8]| {
@@ -666,29 +682,17 @@ fn a_reused_directory_is_cleared_by_its_manifest_and_a_foreign_file_is_refused()
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("series.csv") && err.contains("did not create"), "{err}");
     assert_eq!(std::fs::read(dir.join("series.csv")).unwrap(), b"mine");
+    assert!(!dir.join(".deltafish.lock").exists(), "the refusal left its lock file");
     std::fs::remove_file(dir.join("series.csv")).unwrap();
     // A run with a recording and checkpoints, then a headless one without: the first run's
     // recording and checkpoints go, and the manifest lists what is there.
-    let (code, err) = deltafish_limited(&[
-        "run",
-        "cases/taylor_green.toml",
-        "--out",
+    let (code, err) = tg(
         &d,
-        "--set",
-        "time.t_end=0.02",
-        "--set",
-        "output.checkpoint_every=0.02",
-    ]);
+        &["--set", "time.t_end=0.02", "--set", "output.checkpoint_every=0.02"],
+    );
     assert_eq!(code, Some(0), "{err}");
     assert!(dir.join("recording.rrd").exists() && dir.join("checkpoints").read_dir().unwrap().count() == 1);
-    let (code, err) = deltafish_limited(&[
-        "run",
-        "cases/taylor_green.toml",
-        "--out",
-        &d,
-        "--headless",
-        "--no-clobber",
-    ]);
+    let (code, err) = tg(&d, &["--headless", "--no-clobber"]);
     assert_eq!(code, Some(2), "{err}");
     assert!(
         err.contains("--no-clobber") && dir.join("recording.rrd").exists(),
@@ -714,4 +718,16 @@ fn a_reused_directory_is_cleared_by_its_manifest_and_a_foreign_file_is_refused()
         .collect();
     assert_eq!(files, ["case.toml", "run.json", "series.csv"], "the manifest");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_refused_start_leaves_no_directory_behind() {
+    // The recording's path cannot be made: refused after the lock was taken, and the output
+    // directory the run made for itself is gone again.
+    let dir = tempdir("undo");
+    let d = dir.to_string_lossy().into_owned();
+    let (code, err) = tg(&d, &["--save", "/proc/deltafish-no/rec.rrd"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("/proc/deltafish-no"), "{err}");
+    assert!(!dir.exists(), "{} was left behind", dir.display());
 }

@@ -219,8 +219,13 @@ pub fn write(path: &Path, case: &Case, s: &Solver, lp: &LoopState) -> std::io::R
     let sum = fnv1a(&w.0);
     w.u(sum);
     let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, &w.0)?;
-    std::fs::rename(&tmp, path)
+    // A failed write (disk full) leaves no .tmp behind and names the file.
+    std::fs::write(&tmp, &w.0)
+        .and_then(|()| std::fs::rename(&tmp, path))
+        .map_err(|e| {
+            std::fs::remove_file(&tmp).ok();
+            super::csv::at(path, e)
+        })
 }
 
 /// Read a checkpoint: the case it belongs to, and a solver and loop state equal to those that
