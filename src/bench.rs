@@ -1,5 +1,5 @@
 //! `deltafish bench`: particle-steps per second of the full δ+ step (RK4, Sun 2017 shifting,
-//! neighbour rebuilds as they fall due) on the Taylor–Green case.
+//! neighbour rebuilds as they fall due) on the Taylor–Green case, and on any case file as it is.
 
 use crate::case::Case;
 use crate::integrator;
@@ -23,25 +23,27 @@ pub fn taylor_green_case(n: usize, base: &Case) -> Case {
     c
 }
 
-/// Time `steps` steps after `warmup` steps on the current rayon pool.
-pub fn measure(case: &Case, warmup: u64, steps: u64) -> BenchResult {
+/// Time `steps` steps after `warmup` steps on the current rayon pool (µs per *fluid*
+/// particle-step). A case that blows up is an error naming the step.
+pub fn measure(case: &Case, warmup: u64, steps: u64) -> Result<BenchResult, String> {
     let mut s = crate::setup::build(case);
+    let blew = |e: crate::guard::BlowUp| format!("{}: {e}", case.name);
     for _ in 0..warmup {
-        integrator::step(&mut s, f64::INFINITY).expect("bench case blew up");
+        integrator::step(&mut s, f64::INFINITY).map_err(blew)?;
     }
     let t0 = Instant::now();
     for _ in 0..steps {
-        integrator::step(&mut s, f64::INFINITY).expect("bench case blew up");
+        integrator::step(&mut s, f64::INFINITY).map_err(blew)?;
     }
     let secs = t0.elapsed().as_secs_f64();
     let n = s.parts.n_fluid;
-    BenchResult {
+    Ok(BenchResult {
         particles: n,
         threads: rayon::current_num_threads(),
         steps,
         seconds: secs,
         us_per_particle_step: secs * 1e6 / (n as f64 * steps as f64),
-    }
+    })
 }
 
 /// Logging cost: the same run (frames every `output.every`) headless and recording to `.rrd`.

@@ -111,6 +111,10 @@ enum Cmd {
         /// steps at the largest size.
         #[arg(long, value_name = "STEPS")]
         logging: Option<u64>,
+        /// Also time these case files as they are, at their own particle count (µs per fluid
+        /// particle-step; comma-separated), after the Taylor–Green sizes.
+        #[arg(long, value_delimiter = ',', value_name = "CASE.toml")]
+        cases: Vec<PathBuf>,
     },
     /// Decode a .rrd recording and list its entities, archetypes and frame counts.
     Inspect {
@@ -499,7 +503,15 @@ fn main() -> ExitCode {
             case,
             sets,
             logging,
+            cases,
         } => {
+            let mut timed = Vec::new();
+            for c in cases {
+                match load(&CaseArgs { case: c, sets: vec![] }) {
+                    Ok(c) => timed.push(c),
+                    Err(e) => return e,
+                }
+            }
             let base = match load(&CaseArgs { case, sets }) {
                 Ok(c) => c,
                 Err(e) => return e,
@@ -516,11 +528,14 @@ fn main() -> ExitCode {
                 return logging_cost(&case, n);
             }
             println!(
-                "{:>10} {:>8} {:>6} {:>10} {:>22}",
-                "particles", "threads", "steps", "seconds", "µs per particle-step"
+                "{:<18} {:>10} {:>8} {:>6} {:>10} {:>22}",
+                "case", "particles", "threads", "steps", "seconds", "µs per particle-step"
             );
-            for &n in &sizes {
-                let case = deltafish::bench::taylor_green_case(n as usize, &base);
+            let runs = sizes
+                .iter()
+                .map(|&n| deltafish::bench::taylor_green_case(n as usize, &base))
+                .chain(timed);
+            for case in runs {
                 for &t in &threads {
                     let pool = match rayon::ThreadPoolBuilder::new().num_threads(t as usize).build() {
                         Ok(p) => p,
@@ -529,10 +544,16 @@ fn main() -> ExitCode {
                             return ExitCode::from(2);
                         }
                     };
-                    let r = pool.install(|| deltafish::bench::measure(&case, 2, steps));
+                    let r = match pool.install(|| deltafish::bench::measure(&case, 2, steps)) {
+                        Ok(r) => r,
+                        Err(e) => {
+                            eprintln!("error: {e}");
+                            return ExitCode::from(1);
+                        }
+                    };
                     println!(
-                        "{:>10} {:>8} {:>6} {:>10.3} {:>22.3}",
-                        r.particles, r.threads, r.steps, r.seconds, r.us_per_particle_step
+                        "{:<18} {:>10} {:>8} {:>6} {:>10.3} {:>22.3}",
+                        case.name, r.particles, r.threads, r.steps, r.seconds, r.us_per_particle_step
                     );
                 }
             }

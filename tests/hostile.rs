@@ -220,6 +220,29 @@ fn bench_refuses_empty_sizes_and_threads() {
         assert_eq!(code, Some(2), "{a:?}: {err}");
         assert!(err.contains(a[0]) && !err.contains("panicked"), "{a:?}: {err}");
     }
+    // Any case file is timed as it is, beside Taylor–Green, a row each.
+    let out = Command::new(env!("CARGO_BIN_EXE_deltafish"))
+        .args([
+            "bench",
+            "--sizes",
+            "400",
+            "--threads",
+            "1",
+            "--steps",
+            "1",
+            "--cases",
+            "cases/fish.toml",
+        ])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let fish: Vec<&str> = text.lines().filter(|l| l.starts_with("fish ")).collect();
+    assert_eq!(fish.len(), 1, "{text}");
+    let cols: Vec<&str> = fish[0].split_whitespace().collect();
+    assert_eq!(cols[1], "19954", "the fish's own fluid particles: {text}");
+    assert!(cols[5].parse::<f64>().unwrap() > 0.0, "{text}");
+    assert!(text.lines().any(|l| l.starts_with("taylor_green ")), "{text}");
 }
 
 #[test]
