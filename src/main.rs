@@ -471,7 +471,11 @@ fn main() -> ExitCode {
         // Before any thread starts: the budget is read from the environment by case validation.
         std::env::set_var("DELTAFISH_MAX_PARTICLES", n.to_string());
     }
-    if matches!(cli.cmd, Cmd::Explain { .. } | Cmd::Inspect { .. } | Cmd::Bench { .. }) {
+    // `check` runs headless (no viewer connection) and prints its table to stdout at the end.
+    if matches!(
+        cli.cmd,
+        Cmd::Explain { .. } | Cmd::Inspect { .. } | Cmd::Bench { .. } | Cmd::Check { .. }
+    ) {
         deltafish::signals::quiet_on_closed_stdout();
     }
     match cli.cmd {

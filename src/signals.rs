@@ -53,9 +53,10 @@ pub fn install() {
     }
 }
 
-/// For commands that only print (explain, inspect, bench, ...): a closed stdout (`| head`)
-/// ends the program quietly, as Unix tools do, instead of a panic in `println!`. Not for `run`,
-/// whose viewer connection must not kill the solver when the viewer goes away.
+/// For commands that print to stdout (explain, inspect, bench, check): a closed stdout
+/// (`| head`) ends the program quietly, as Unix tools do, instead of a panic in `println!`.
+/// Not for `run` and `resume`, whose viewer connection must not kill the solver when the
+/// viewer goes away.
 pub fn quiet_on_closed_stdout() {
     #[cfg(unix)]
     unsafe {

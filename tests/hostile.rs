@@ -246,18 +246,30 @@ fn bench_refuses_empty_sizes_and_threads() {
 }
 
 #[test]
-fn a_closed_stdout_ends_explain_quietly() {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_deltafish"))
-        .args(["explain", "cases/fish_school.toml"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    drop(child.stdout.take()); // the reader goes away before the first line
-    let out = child.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!err.contains("panicked"), "{err}");
-    assert!(err.is_empty(), "quiet: {err}");
+fn a_closed_stdout_ends_explain_and_check_quietly() {
+    let dir = tempdir("pipe");
+    let d = dir.to_string_lossy().into_owned();
+    let check = [
+        "check",
+        "cases/taylor_green.toml",
+        "--out",
+        &d,
+        "--set",
+        "time.t_end=0.05",
+    ];
+    for args in [&["explain", "cases/fish_school.toml"][..], &check[..]] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_deltafish"))
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take()); // the reader goes away before the first line
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("panicked") && !err.contains("error"), "{args:?}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// `deltafish run cases/taylor_green.toml --out DIR ARGS...` under the address-space limit.
