@@ -160,12 +160,12 @@ impl Solver {
                     let pi_r = pi - phat(parts.x[i]);
                     let mut f = BodyForce::default();
                     let mut jac = [[0.0; 3]; 3];
-                    ctx.pairs(i, nl.of(i), |j, d, r, fw| {
+                    ctx.pairs(i, nl.of(i), |j, d, _, fw| {
                         if !range.contains(&j) {
                             return;
                         }
                         let gw = d * fw;
-                        let visc = ghost_viscous_term(parts, k_mu, ui, j, d, r);
+                        let visc = ghost_viscous_term(parts, k_mu, ui, j, d);
                         let f_ij = momentum::pressure_term_in(sum_form, pi_r, parts.p[j] - phat(parts.x[i] + d));
                         let vv = vol[i] * vol[j];
                         // Force on the fluid particle i from ghost j; the body feels minus it.

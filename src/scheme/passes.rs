@@ -14,7 +14,7 @@ use crate::terms::shifting::{self, Sun2017, SurfaceDetector};
 use crate::{M2, V2};
 
 /// F_ij and K μ π_ij (Pa) of the momentum equation (eqs. 10–12) between fluid particle i
-/// (pressure p_i, velocity u_i, taking eq. 10's sum form or not: `takes_sum_form`) and particle j at r_ji = d, |d| = r:
+/// (pressure p_i, velocity u_i, taking eq. 10's sum form or not: `takes_sum_form`) and particle j at r_ji = d:
 /// fluid–fluid with the tensile switch, fluid–ghost with eq. 10 on the ghost's extrapolated
 /// pressure (`momentum::pressure_term_in`) and, for no-slip, u*_g.
 /// `rhs` and the tests' reference use it; `body_forces` shares its viscous term and eq. 10 (in
@@ -30,18 +30,16 @@ pub(super) fn momentum_pair_terms(
     sum_form: bool,
     j: usize,
     d: V2,
-    r: f64,
 ) -> (f64, f64) {
+    let f_ij = momentum::pressure_term_in(sum_form, p_i, parts.p[j]);
     if j < nf {
+        let u_ji = parts.u[j] - u_i;
         (
-            momentum::pressure_term_in(sum_form, p_i, parts.p[j]),
-            k_mu * momentum::pi_ij(parts.u[j] - u_i, d, r * r),
+            f_ij,
+            momentum::viscous([u_ji.x, u_ji.y], [d.x, d.y], k_mu, d.norm_squared()),
         )
     } else {
-        (
-            momentum::pressure_term_in(sum_form, p_i, parts.p[j]),
-            ghost_viscous_term(parts, k_mu, u_i, j, d, r),
-        )
+        (f_ij, ghost_viscous_term(parts, k_mu, u_i, j, d))
     }
 }
 
@@ -57,12 +55,13 @@ pub(super) fn takes_sum_form(parts: &Particles, i: usize, params: &Params, cut_m
     momentum::sum_form(parts.p[i], params.tensile_switch && class == SurfaceClass::Interior)
 }
 
-/// K μ π_ig (Pa) between fluid particle i (velocity u_i) and ghost j at r_ji = d, |d| = r: with
-/// u*_g for a no-slip ghost, none for free slip (eq. 12, Adami et al. 2012).
+/// K μ π_ig (Pa) between fluid particle i (velocity u_i) and ghost j at r_ji = d: with u*_g for a
+/// no-slip ghost, none for free slip (eq. 12, Adami et al. 2012).
 #[inline(always)]
-pub(super) fn ghost_viscous_term(parts: &Particles, k_mu: f64, u_i: V2, j: usize, d: V2, r: f64) -> f64 {
+pub(super) fn ghost_viscous_term(parts: &Particles, k_mu: f64, u_i: V2, j: usize, d: V2) -> f64 {
     if parts.no_slip[j] {
-        k_mu * momentum::pi_ij(parts.u_visc[j] - u_i, d, r * r)
+        let u_ji = parts.u_visc[j] - u_i;
+        momentum::viscous([u_ji.x, u_ji.y], [d.x, d.y], k_mu, d.norm_squared())
     } else {
         0.0
     }
@@ -157,13 +156,13 @@ impl<const V: usize> block::PairPass for RhsPass<'_, V> {
                 [vol, &parts.p, &parts.rho],
                 vecs,
                 blk,
-                |j, d, r, f| {
+                |j, d, _, f| {
                     // Ghosts: divergence, and momentum with eq. 10 on the ghost pressure and u*_g; no
                     // δ-diffusion (ghosts carry the extrapolated, hydrostatically consistent density).
                     let gw = d * f;
                     let u_ji = parts.u[j] - ui;
                     gdiv += continuity::divergence([u_ji.x, u_ji.y], [gw.x, gw.y], vol[j]);
-                    let (f_ij, visc) = momentum_pair_terms(parts, nf, k_mu, pi, ui, sum_form, j, d, r);
+                    let (f_ij, visc) = momentum_pair_terms(parts, nf, k_mu, pi, ui, sum_form, j, d);
                     gacc += gw * momentum::pair_weight(f_ij, visc, vol[j]);
                 },
             );

@@ -29,7 +29,7 @@ fn rhs_reference(s: &Solver) -> (Vec<f64>, Vec<f64>) {
         let (pi, rhoi, ui, gi) = (parts.p[i], parts.rho[i], parts.u[i], parts.grad_rho[i]);
         let sum_form = takes_sum_form(parts, i, p, &s.cut_mask);
         let (mut div, mut diff, mut acc) = (0.0, 0.0, V2::zeros());
-        ctx.pairs(i, s.nl.of(i), |j, d, r, f| {
+        ctx.pairs(i, s.nl.of(i), |j, d, _, f| {
             let gw = d * f;
             let u_ji = parts.u[j] - ui;
             div += continuity::divergence([u_ji.x, u_ji.y], [gw.x, gw.y], vol[j]);
@@ -43,7 +43,7 @@ fn rhs_reference(s: &Solver) -> (Vec<f64>, Vec<f64>) {
                 };
                 diff += continuity::diffusion(psi, f, vol[j]);
             }
-            let (f_ij, visc) = momentum_pair_terms(parts, nf, k_mu, pi, ui, sum_form, j, d, r);
+            let (f_ij, visc) = momentum_pair_terms(parts, nf, k_mu, pi, ui, sum_form, j, d);
             acc += gw * momentum::pair_weight(f_ij, visc, vol[j]);
         });
         drho[i] = -rhoi * div + p.delta * p.h * p.eos.c0 * diff;

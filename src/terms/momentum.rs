@@ -10,7 +10,6 @@
 //! K = 2(dim + 2) = 8, π_ij = u_ji·r_ji/|r_ji|², μ = ρ0 ν.
 
 use crate::math::Lanes;
-use crate::V2;
 
 /// K = 2(dim + 2) for two dimensions (eq. 11).
 pub const K_VISCOUS: f64 = 8.0;
@@ -31,12 +30,6 @@ pub fn pressure_term_in(sum_form: bool, p_i: f64, p_j: f64) -> f64 {
 #[inline(always)]
 pub fn sum_form(p_i: f64, interior: bool) -> bool {
     p_i >= 0.0 || !interior
-}
-
-/// π_ij = u_ji·r_ji/|r_ji|² (1/s), eq. 12.
-#[inline(always)]
-pub fn pi_ij(u_ji: V2, r_ji: V2, r2: f64) -> f64 {
-    u_ji.dot(&r_ji) / r2
 }
 
 /// F_ij of eq. 10 (Pa), −(p_j + s): s = p_i in the sum form, −p_i in the difference form.
