@@ -21,9 +21,10 @@ if [ "${1:-}" = "--compare" ]; then
       g="$new/$c/checkpoints/$(basename "$f")"
       name="$c/checkpoints/$(basename "$f")"
       if cmp -s "$f" "$g"; then echo "same    $name"
-      elif cmp -s <(tail -n +2 "$f") <(tail -n +2 "$g"); then
-        # The JSON header line holds the resolved case's text: a new spelling of the same case
-        # changes it, not the state.
+      elif cmp -s <(tail -n +2 "$f" | head -c -8) <(tail -n +2 "$g" | head -c -8); then
+        # The JSON header line holds the resolved case's text (a new field's default, or a new
+        # spelling of the same case, changes it, not the state), and the last 8 bytes are the
+        # checksum of everything, that line included.
         echo "same    $name (state; the header's case text differs)"
       else echo "DIFFERS $name"; bad=1; fi
     done

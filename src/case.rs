@@ -217,6 +217,13 @@ pub struct BodyCfg {
     /// ghosts: `hidden` (default) or `own_side` (`TailGhosts`; docs/validation/fish.md, "Tried").
     #[serde(default = "d_tail_ghosts")]
     pub tail_ghosts: TailGhosts,
+    /// Length over which the thin-body cut fades out at the tail tip, and half of it the band
+    /// round the midline in which a particle's cut pairs fade (× Δx, –); default 0, the sharp cut,
+    /// whose pairs switch on and off in one step as fluid passes the tip (model.md, "Bodies
+    /// thinner than the kernel"). A knob for that study (docs/validation/fish.md, "Tried"): it
+    /// quiets the swimming fish and stirs the still one.
+    #[serde(default = "d_thin_body_fade")]
+    pub thin_body_fade: f64,
     /// How the free degrees of freedom see the part of the ghosts' extrapolated pressure that
     /// their own acceleration makes (eq. 19's −ρ a_g·r_gf): `implicit` solves the body's equations
     /// with it (F = F0 + K (a − a_placed), K = ∂[F, T]/∂[a, α] summed over the body's ghost–fluid
@@ -245,6 +252,10 @@ fn d_pressure_reference() -> PressureReference {
 
 fn d_thin_body_layout() -> ThinBodyLayout {
     ThinBodyLayout::Kernel
+}
+
+fn d_thin_body_fade() -> f64 {
+    0.0
 }
 
 fn d_tail_ghosts() -> TailGhosts {
@@ -869,6 +880,13 @@ pub struct InitialCfg {
     /// Seed of the perturbation (–), default 1.
     #[serde(default = "d_seed")]
     pub seed: u64,
+    /// Start in the discrete equilibrium of eq. 9 on the lattice (model.md, "Initial state"):
+    /// m = ρ Δx², the compressible hydrostatic pressure of eq. 1, and every ghost counted at
+    /// V = Δx² for the whole run. Default false: m = ρ0 Δx², p = ρ0 g z, V_g = m/ρ_g. A knob
+    /// for the study in docs/validation/fish.md ("Near the surface"): it quiets a still tank and
+    /// stirs a still thin foil.
+    #[serde(default)]
+    pub equilibrium: bool,
 }
 
 fn d_flow() -> Flow {
@@ -1689,6 +1707,13 @@ impl Case {
                 if !body.thin_body_cut {
                     return Err(err(&f("thin_body_cut_to"), x, "needs thin_body_cut = true"));
                 }
+            }
+            if !(body.thin_body_fade.is_finite() && (0.0..=4.0).contains(&body.thin_body_fade)) {
+                return Err(err(
+                    &f("thin_body_fade"),
+                    body.thin_body_fade,
+                    "must lie in [0, 4] (× Δx; 0 = the sharp cut)",
+                ));
             }
             if body.tail_ghosts != TailGhosts::Hidden && !body.thin_body_cut {
                 return Err(err(

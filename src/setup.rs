@@ -52,6 +52,7 @@ pub fn params(case: &Case) -> Params {
         shift_correction: s.shifting.correction,
         detector: s.surface_detector,
         tensile_switch: s.tensile_switch == TensileSwitch::Interior,
+        ghost_lattice_volume: case.initial.equilibrium,
         near_body_difference: s.near_body_form == NearBodyForm::Difference,
         dx,
         h,
@@ -157,12 +158,26 @@ fn fluid_particles(case: &Case) -> Particles {
                 let (u, p) = match &tg {
                     Some(tg) => (tg.velocity(x, 0.0), tg.pressure(x, 0.0)),
                     // Hydrostatic pressure below the block's top under gravity −g ŷ.
-                    None => (V2::zeros(), case.fluid.rho0 * (-g.y) * (top - x.y).max(0.0)),
+                    // At rest under gravity −g ŷ, at depth z below the block's top: ρ0 g z, or
+                    // with `initial.equilibrium` the hydrostatics of eq. 1's fluid, dp/dz = ρ(p) g,
+                    // p − p_b = ρ0 c0² (e^{gz/c0²} − 1) (model.md, "Initial state").
+                    None => {
+                        let depth = (top - x.y).max(0.0);
+                        if case.initial.equilibrium {
+                            let c2 = eos.c0 * eos.c0;
+                            (V2::zeros(), case.fluid.rho0 * c2 * ((-g.y) * depth / c2).exp_m1())
+                        } else {
+                            (V2::zeros(), case.fluid.rho0 * (-g.y) * depth)
+                        }
+                    }
                 };
                 // Gauge pressure plus the background (`fluid.background_pressure`).
                 let p = p + eos.p_b;
                 let rho = eos.density(p);
-                parts.push(Kind::Fluid, x, u, rho, p, case.fluid.rho0 * dx * dx);
+                // With `initial.equilibrium` m = ρ Δx², each particle's volume its lattice cell
+                // (model.md, "Initial state"); else m = ρ0 Δx².
+                let m = if case.initial.equilibrium { rho } else { case.fluid.rho0 } * dx * dx;
+                parts.push(Kind::Fluid, x, u, rho, p, m);
             }
         }
     }
@@ -502,6 +517,7 @@ pub fn body(c: &BodyCfg, rho0: f64, dx: f64, support: f64) -> Body {
         x_cut,
         x_cut_end,
         tail_ghosts: c.tail_ghosts,
+        fade: c.thin_body_fade * dx,
         x: x0,
         v: V2::zeros(),
         a: V2::zeros(),

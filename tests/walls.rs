@@ -12,7 +12,14 @@ fn hydrostatic_tank_settles_to_rho_g_d() {
     let case = load("cases/hydrostatic.toml", &[]);
     let mut s = deltafish::setup::build(&case);
     let n0 = s.parts.n_fluid;
-    let m0: f64 = s.parts.m[..n0].iter().sum();
+    let by_id = |s: &deltafish::scheme::Solver| {
+        let mut m = vec![0.0; s.parts.n_fluid];
+        for i in 0..s.parts.n_fluid {
+            m[s.parts.id[i] as usize] = s.parts.m[i];
+        }
+        m
+    };
+    let m0 = by_id(&s);
     let every = case.output_every();
     let mut t_out = every;
     while s.t < case.time.t_end - 1e-9 {
@@ -34,7 +41,7 @@ fn hydrostatic_tank_settles_to_rho_g_d() {
     s.surface(None);
     let nf = s.parts.n_fluid;
     assert_eq!(nf, n0);
-    assert_eq!(s.parts.m[..nf].iter().sum::<f64>(), m0, "mass is conserved exactly");
+    assert!(by_id(&s) == m0, "every particle keeps its mass");
     let (g, rho0, dx): (f64, f64, f64) = (9.81, 1000.0, case.discretisation.dx);
     // Max |u| below 1 % of √(g d_max) (measured: 0.0155 m/s = 0.70 %, with water's ν;
     // worst row 0.744 % off ρ0 g d).
@@ -347,12 +354,23 @@ fn taking_a_frame_leaves_no_trace_in_the_run() {
         seen += b.output_view(|v| v.class_counts()[2]);
     }
     assert!(seen > 0, "the frames saw free-surface particles");
+    // Compared particle by particle (by id): a frame that finds the neighbour list due rebuilds
+    // it sorted, as the next step would, so the two runs may hold their particles in another
+    // order. (Fails with the frame's classes left in place: positions differ after 60 steps.)
     let nf = a.parts.n_fluid;
-    // (Fails with the frame's classes left in place: positions differ after 60 steps.)
-    assert!(a.parts.x[..nf] == b.parts.x[..nf], "positions differ");
-    assert!(a.parts.u[..nf] == b.parts.u[..nf], "velocities differ");
-    assert!(a.parts.rho[..nf] == b.parts.rho[..nf], "densities differ");
-    assert!(a.parts.class[..nf] == b.parts.class[..nf], "classes differ");
+    let order = |s: &deltafish::scheme::Solver| {
+        let mut k: Vec<usize> = (0..nf).collect();
+        k.sort_by_key(|&i| s.parts.id[i]);
+        k
+    };
+    let (ka, kb) = (order(&a), order(&b));
+    let same = |f: &dyn Fn(&deltafish::scheme::Solver, usize) -> [f64; 2]| {
+        ka.iter().zip(&kb).all(|(&i, &j)| f(&a, i) == f(&b, j))
+    };
+    assert!(same(&|s, i| [s.parts.x[i].x, s.parts.x[i].y]), "positions differ");
+    assert!(same(&|s, i| [s.parts.u[i].x, s.parts.u[i].y]), "velocities differ");
+    assert!(same(&|s, i| [s.parts.rho[i], s.parts.m[i]]), "densities differ");
+    assert!(same(&|s, i| [s.parts.class[i] as u8 as f64, 0.0]), "classes differ");
 }
 
 #[test]
@@ -455,4 +473,76 @@ fn a_held_gate_carries_the_columns_hydrostatic_thrust() {
     assert!((mean / exact - 1.0).abs() < 0.02, "{mean} N/m against {exact}");
     let front = s.rows.iter().map(|r| r[kx]).fold(0.0, f64::max);
     assert!(front < 0.146, "water passed the gate: front at {front} m");
+}
+
+/// `fish_near_surface`'s tank without the fish: water 0.74 m deep (D) under a free surface, on
+/// the lattice at rest, c0 = 27 m/s (g D/c0² = 1.0 %).
+fn still_tank(equilibrium: bool) -> deltafish::scheme::Solver {
+    let e = format!("initial.equilibrium={equilibrium}");
+    deltafish::setup::build(&load("cases/fish_near_surface.toml", &["bodies=[]", &e]))
+}
+
+/// Worst row-mean vertical acceleration at t = 0 over the rows more than a kernel support from
+/// the floor and the surface (m/s²).
+fn start_imbalance(equilibrium: bool) -> f64 {
+    let mut s = still_tank(equilibrium);
+    s.rhs();
+    let dx = s.params.dx;
+    let (floor, top) = (2.0 * s.params.h, 0.74 - 2.0 * s.params.h);
+    let mut rows: std::collections::BTreeMap<i64, (f64, usize)> = Default::default();
+    for i in 0..s.parts.n_fluid {
+        let y = s.parts.x[i].y;
+        if y > floor && y < top {
+            let e = rows.entry((y / dx).floor() as i64).or_default();
+            e.0 += s.du[i].y;
+            e.1 += 1;
+        }
+    }
+    assert!(rows.len() > 30);
+    rows.values().map(|(a, n)| (a / *n as f64).abs()).fold(0.0, f64::max)
+}
+
+#[test]
+fn the_equilibrium_start_is_the_discrete_equilibrium() {
+    // Eq. 9 on the starting lattice (model.md, "Initial state"). With `initial.equilibrium`
+    // (each volume its lattice cell, the compressible hydrostatic pressure of eq. 1) the interior
+    // rows start with a mean vertical acceleration of at most 0.081 % of g (measured), the
+    // lattice's own quadrature error; with the default start (m = ρ0 Δx², p = ρ0 g z) 3.6 %.
+    let g = 9.81;
+    let (eq, lin) = (start_imbalance(true), start_imbalance(false));
+    eprintln!(
+        "worst interior row-mean |a_y| at t = 0: {:.3} % of g, default start {:.2} %",
+        100.0 * eq / g,
+        100.0 * lin / g
+    );
+    assert!(eq < 0.002 * g, "{eq} m/s²");
+    assert!(lin > 10.0 * eq, "the default start is not in equilibrium: {lin} m/s²");
+}
+
+#[test]
+fn a_still_tank_started_in_equilibrium_stays_hydrostatic() {
+    // The far-field criterion of docs/validation/fish.md ("Near the surface") on the tank alone,
+    // with `initial.equilibrium`: the rms departure of p from ρ0 g (D − y) over the water 0.05–0.6 m
+    // above the floor, every 0.05 s from the end of the first tail-beat period (0.278 s) to 0.6 s.
+    // Measured: at most 0.52 % of ρ0 g D (the default start rings at up to 1.9 %).
+    let mut s = still_tank(true);
+    let (rho0, g, d) = (1000.0, 9.81, 0.74);
+    let mut worst: f64 = 0.0;
+    for k in 1..=12 {
+        let t = 0.05 * k as f64;
+        while s.t < t - 1e-9 {
+            deltafish::integrator::step(&mut s, t).unwrap();
+        }
+        if t < 0.278 {
+            continue;
+        }
+        let dev: Vec<f64> = (0..s.parts.n_fluid)
+            .filter(|&i| (0.05..0.6).contains(&s.parts.x[i].y))
+            .map(|i| (s.parts.p[i] - rho0 * g * (d - s.parts.x[i].y)) / (rho0 * g * d))
+            .collect();
+        let rms = (dev.iter().map(|e| e * e).sum::<f64>() / dev.len() as f64).sqrt();
+        eprintln!("t = {t:.2} s: rms departure {:.3} % of ρ0 g D", 100.0 * rms);
+        worst = worst.max(rms);
+    }
+    assert!(worst < 0.01, "rms departure {:.3} % of ρ0 g D", 100.0 * worst);
 }

@@ -121,6 +121,9 @@ pub struct Body {
     pub x_cut_end: f64,
     /// What fluid behind the tail sees of the per-side ghosts (`bodies.tail_ghosts`).
     pub tail_ghosts: TailGhosts,
+    /// Length ℓ (m) over which the cut fades out at the tail (`bodies.thin_body_fade` × Δx;
+    /// model.md, "Bodies thinner than the kernel"); 0 = the sharp cut.
+    pub fade: f64,
     /// Head position X (m), velocity V (m/s), acceleration A (m/s²) of the body frame.
     pub x: V2,
     pub v: V2,
@@ -612,22 +615,9 @@ impl Body {
             return true;
         }
         let dq = qb - qa;
-        let x1 = self.x_cut_end;
-        let (mut t0, mut t1) = (0.0f64, 1.0f64);
-        if dq.x.abs() < 1e-14 * l {
-            if qa.x < x0 || qa.x > x1 {
-                return false;
-            }
-        } else {
-            let ta = (x0 - qa.x) / dq.x;
-            let tb = (x1 - qa.x) / dq.x;
-            let (lo, hi) = if ta < tb { (ta, tb) } else { (tb, ta) };
-            t0 = t0.max(lo);
-            t1 = t1.min(hi);
-            if t0 > t1 {
-                return false;
-            }
-        }
+        let Some((t0, t1)) = clip(qa, dq, x0, self.x_cut_end, l) else {
+            return false;
+        };
         let side = |tt: f64, s: i8, end: f64| -> f64 {
             if s != 0 && tt == end {
                 s as f64
@@ -637,6 +627,74 @@ impl Body {
             }
         };
         side(t0, sa, 0.0) * side(t1, sb, 1.0) < 0.0
+    }
+
+    /// How strongly the pair (a, b) is cut, in [0, 1] (1: no interaction), with `fade` > 0: the
+    /// sharp cut of `crosses` made continuous in the particles' positions, so that no pair's
+    /// weight jumps from one step to the next (model.md, "Bodies thinner than the kernel").
+    /// With `fade` = 0, `tail_ghosts = "own_side"` or a cut that ends ahead of the tail, 1 if
+    /// `crosses`, else 0. Otherwise, with ℓ = `fade`, ε = ℓ/2, R(x) = S((x − (L − ℓ))/ℓ) and
+    /// S the smoothstep on [0, 1]:
+    /// - fluid–fluid (and a ghost of neither side): a segment that crosses the midline at x_c in
+    ///   [x_cut, L] is cut by (1 − R(x_c)) S(|y_a − h|/ε) S(|y_b − h|/ε), each end's factor 1
+    ///   outside [x_cut, L]: the cut fades out over the last ℓ of the tail, and for a particle
+    ///   within ε of the midline, which a thin tail lets fluid cross;
+    /// - fluid f at x_f ≥ x_cut and a ghost of side s: R(x_f) on the ghost's own side,
+    ///   max(S(|y_f − h|/ε), R(x_f)) on the other (both R on the midline); so the per-side
+    ///   ghosts fade from the fluid that nears the tip, and are hidden behind it, as with the
+    ///   sharp cut. Fluid ahead of x_cut keeps the sharp rule.
+    #[inline]
+    pub fn cut_strength(&self, a: V2, b: V2, sa: i8, sb: i8, t: f64) -> f64 {
+        let l = self.length;
+        let ell = self.fade;
+        if ell <= 0.0 || self.tail_ghosts == TailGhosts::OwnSide || self.x_cut_end < l {
+            return if self.crosses(a, b, sa, sb, t) { 1.0 } else { 0.0 };
+        }
+        let eps = 0.5 * ell;
+        let x0 = self.x_cut;
+        let smooth = |z: f64| {
+            let z = z.clamp(0.0, 1.0);
+            z * z * (3.0 - 2.0 * z)
+        };
+        let tip = |x: f64| smooth((x - (l - ell)) / ell);
+        let qa = self.to_body(a);
+        let qb = self.to_body(b);
+        if sa != 0 || sb != 0 {
+            // One end a ghost of side s, the other fluid (ghost–ghost pairs are never summed).
+            let (qf, s) = if sa != 0 { (qb, sa) } else { (qa, sb) };
+            if qf.x < x0 {
+                return if self.crosses(a, b, sa, sb, t) { 1.0 } else { 0.0 };
+            }
+            let r = tip(qf.x);
+            let g = qf.y - self.midline(qf.x.min(l), t);
+            return if g * s as f64 > 0.0 {
+                r
+            } else {
+                smooth(g.abs() / eps).max(r)
+            };
+        }
+        // Fluid–fluid: where, if anywhere in [x_cut, L], the segment crosses the midline.
+        let dq = qb - qa;
+        let Some((t0, t1)) = clip(qa, dq, x0, l, l) else {
+            return 0.0;
+        };
+        let g_at = |tt: f64| {
+            let p = qa + dq * tt;
+            p.y - self.midline(p.x, t)
+        };
+        let (g0, g1) = (g_at(t0), g_at(t1));
+        if g0 * g1 >= 0.0 {
+            return 0.0;
+        }
+        let xc = qa.x + dq.x * (t0 + (t1 - t0) * g0 / (g0 - g1));
+        let end = |q: V2| {
+            if q.x < x0 || q.x > l {
+                1.0
+            } else {
+                smooth((q.y - self.midline(q.x, t)).abs() / eps)
+            }
+        };
+        (1.0 - tip(xc)) * end(qa) * end(qb)
     }
 
     /// Side of particle i if it is one of this body's ghosts, else 0.
@@ -653,6 +711,20 @@ impl Body {
     pub fn range(&self) -> std::ops::Range<usize> {
         self.first..self.first + self.mat.len()
     }
+}
+
+/// The parameters [t0, t1] ⊆ [0, 1] of the part of the body-frame segment qa + t dq with
+/// x0 ≤ x ≤ x1, or None if it has none (a segment along y, |dq.x| < 10⁻¹⁴ l, is all in or out).
+#[inline]
+fn clip(qa: V2, dq: V2, x0: f64, x1: f64, l: f64) -> Option<(f64, f64)> {
+    if dq.x.abs() < 1e-14 * l {
+        return (qa.x >= x0 && qa.x <= x1).then_some((0.0, 1.0));
+    }
+    let ta = (x0 - qa.x) / dq.x;
+    let tb = (x1 - qa.x) / dq.x;
+    let (lo, hi) = if ta < tb { (ta, tb) } else { (tb, ta) };
+    let (t0, t1) = (0.0f64.max(lo), 1.0f64.min(hi));
+    (t0 <= t1).then_some((t0, t1))
 }
 
 /// Material points filling a strip of half-thickness y_t(s): columns at s = (i + ½)Δx, each
@@ -685,18 +757,30 @@ pub struct Cut<'a> {
 }
 
 impl Cut<'_> {
-    /// Whether the pair (i at xi, j at xj) is cut by a body.
+    /// The weight in [0, 1] of the pair (i at xi, j at xj) in every pair sum: the product over
+    /// the bodies of 1 − `Body::cut_strength` (0: cut). With a fade the ends are taken in index
+    /// order, so both particles of a pair compute it from the same two points.
     #[inline]
-    pub fn blocked(&self, i: usize, j: usize, xi: V2, xj: V2) -> bool {
+    pub fn weight(&self, i: usize, j: usize, xi: V2, xj: V2) -> f64 {
         let mut m = self.mask[i] & self.mask[j];
+        let mut w = 1.0;
         while m != 0 {
             let b = m.trailing_zeros() as usize;
             m &= m - 1;
             let body = &self.bodies[b];
-            if body.x_cut < body.length && body.crosses(xi, xj, body.side_of(i), body.side_of(j), self.t) {
-                return true;
+            if body.x_cut < body.length {
+                // (With the sharp cut, as each particle sees it: the same results as ever.)
+                let c = if i < j || body.fade <= 0.0 {
+                    body.cut_strength(xi, xj, body.side_of(i), body.side_of(j), self.t)
+                } else {
+                    body.cut_strength(xj, xi, body.side_of(j), body.side_of(i), self.t)
+                };
+                w *= 1.0 - c;
+                if w == 0.0 {
+                    return 0.0;
+                }
             }
         }
-        false
+        w
     }
 }

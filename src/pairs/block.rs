@@ -88,7 +88,9 @@ pub enum Ghosts {
 /// inside the support — the same pairs as `PairCtx::pairs`: self, coincident and cut pairs left
 /// out — into `blk`, padded to a multiple of `LANES`. Ghost neighbours (index ≥ `nf`) go as
 /// `ghosts` says. `scal` and `vecs` are the neighbour fields gathered into `blk.s` and
-/// `blk.vx`/`blk.vy`. The caller runs its arithmetic on `blk` after each run (a plain call, not
+/// `blk.vx`/`blk.vy`; the first `weighted` scalar columns (the neighbour's volume, or mass: what
+/// every term of the sum is proportional to) are multiplied by the pair's thin-body weight
+/// (`Cut::weight`, 1 but near a thin body's tail), and so is the kernel factor `on_ghost` gets. The caller runs its arithmetic on `blk` after each run (a plain call, not
 /// a callback, so it is inlined with the SIMD features of `run`).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
@@ -99,6 +101,7 @@ pub fn fill<const S: usize, const V: usize>(
     nf: usize,
     ghosts: Ghosts,
     scal: [&[f64]; S],
+    weighted: usize,
     vecs: [&[V2]; V],
     blk: &mut Block<S, V>,
     on_ghost: impl FnMut(usize, V2, f64, f64),
@@ -113,10 +116,18 @@ pub fn fill<const S: usize, const V: usize>(
     );
     // One loop per combination of the per-particle switches, so none is tested per pair.
     match (run.wrap, ctx.cut.is_some()) {
-        (false, false) => fill_run::<S, V, false, false>(ctx, i, run.list(), nf, ghosts, scal, vecs, blk, on_ghost),
-        (true, false) => fill_run::<S, V, true, false>(ctx, i, run.list(), nf, ghosts, scal, vecs, blk, on_ghost),
-        (false, true) => fill_run::<S, V, false, true>(ctx, i, run.list(), nf, ghosts, scal, vecs, blk, on_ghost),
-        (true, true) => fill_run::<S, V, true, true>(ctx, i, run.list(), nf, ghosts, scal, vecs, blk, on_ghost),
+        (false, false) => {
+            fill_run::<S, V, false, false>(ctx, i, run.list(), nf, ghosts, scal, weighted, vecs, blk, on_ghost)
+        }
+        (true, false) => {
+            fill_run::<S, V, true, false>(ctx, i, run.list(), nf, ghosts, scal, weighted, vecs, blk, on_ghost)
+        }
+        (false, true) => {
+            fill_run::<S, V, false, true>(ctx, i, run.list(), nf, ghosts, scal, weighted, vecs, blk, on_ghost)
+        }
+        (true, true) => {
+            fill_run::<S, V, true, true>(ctx, i, run.list(), nf, ghosts, scal, weighted, vecs, blk, on_ghost)
+        }
     }
     blk.pad(2.0 * ctx.kernel.support());
 }
@@ -139,6 +150,7 @@ fn fill_run<const S: usize, const V: usize, const WRAP: bool, const CUT: bool>(
     nf: usize,
     ghosts: Ghosts,
     scal: [&[f64]; S],
+    weighted: usize,
     vecs: [&[V2]; V],
     blk: &mut Block<S, V>,
     mut on_ghost: impl FnMut(usize, V2, f64, f64),
@@ -155,9 +167,11 @@ fn fill_run<const S: usize, const V: usize, const WRAP: bool, const CUT: bool>(
         let d = if WRAP { img.apply(xj - xi) } else { xj - xi };
         let r2 = d.norm_squared();
         let mut keep = r2 < s2 && r2 != 0.0;
-        if CUT {
+        let mut w = 1.0;
+        if CUT && keep {
             if let Some(c) = &ctx.cut {
-                keep = keep && !c.blocked(i, j, xi, xi + d);
+                w = c.weight(i, j, xi, xi + d);
+                keep = w > 0.0;
             }
         }
         let is_fluid = j < nf;
@@ -167,7 +181,7 @@ fn fill_run<const S: usize, const V: usize, const WRAP: bool, const CUT: bool>(
                 Ghosts::Apart => {
                     if keep {
                         let r = r2.sqrt();
-                        on_ghost(j, d, r, ctx.kernel.grad_factor(r));
+                        on_ghost(j, d, r, ctx.kernel.grad_factor(r) * w);
                     }
                     continue;
                 }
@@ -184,7 +198,8 @@ fn fill_run<const S: usize, const V: usize, const WRAP: bool, const CUT: bool>(
         }
         for c in 0..S {
             // SAFETY: as above; every column has x.len() entries.
-            blk.s[c][k] = unsafe { *scal[c].get_unchecked(j) };
+            let v = unsafe { *scal[c].get_unchecked(j) };
+            blk.s[c][k] = if CUT && c < weighted { v * w } else { v };
         }
         for c in 0..V {
             // SAFETY: as above.

@@ -24,6 +24,14 @@ impl PairCtx<'_> {
     /// ∇_iW_ij = F r_ji. Self and coincident pairs are skipped.
     #[inline(always)]
     pub fn pairs(&self, i: usize, nbrs: &[u32], mut f: impl FnMut(usize, V2, f64, f64)) {
+        self.weighted_pairs(i, nbrs, |j, d, r, fw, _| f(j, d, r, fw));
+    }
+
+    /// As `pairs`, with the pair's thin-body weight w in [0, 1] (`Cut::weight`) as a fifth
+    /// argument; the fourth is then w F, so a gradient sum needs no change, and a sum of kernel
+    /// values multiplies W by w.
+    #[inline(always)]
+    pub fn weighted_pairs(&self, i: usize, nbrs: &[u32], mut f: impl FnMut(usize, V2, f64, f64, f64)) {
         let xi = self.x[i];
         let s2 = self.kernel.support2;
         let img = self.domain.images();
@@ -34,13 +42,15 @@ impl PairCtx<'_> {
             if r2 >= s2 || r2 == 0.0 {
                 continue;
             }
+            let mut w = 1.0;
             if let Some(c) = &self.cut {
-                if c.blocked(i, j, xi, xi + d) {
+                w = c.weight(i, j, xi, xi + d);
+                if w == 0.0 {
                     continue;
                 }
             }
             let r = r2.sqrt();
-            f(j, d, r, self.kernel.grad_factor(r));
+            f(j, d, r, self.kernel.grad_factor(r) * w, w);
         }
     }
 }

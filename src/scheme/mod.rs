@@ -50,6 +50,9 @@ pub struct Params {
     /// Eq. 10's tensile switch acts on interior particles (`case::TensileSwitch::Interior`);
     /// false: the sum form everywhere.
     pub tensile_switch: bool,
+    /// Ghosts counted at V_g = m_g/ρ0 = Δx² instead of m_g/ρ_g (`initial.equilibrium`; model.md,
+    /// "Initial state").
+    pub ghost_lattice_volume: bool,
     /// Fluid next to a body takes eq. 10's difference form (`case::NearBodyForm::Difference`).
     pub near_body_difference: bool,
     /// Initial spacing Δx (m).
@@ -106,10 +109,11 @@ pub struct Solver {
     pub dt_limit: crate::timestep::DtLimit,
     /// Shifts clamped to `max_shift` so far.
     pub clamped_shifts: u64,
-    /// Particle volumes m/ρ (m²), all particles.
+    /// Particle volumes (m²), all particles: m/ρ, or m/ρ0 for ghosts with `initial.equilibrium`.
     pub(crate) vol: Vec<f64>,
     pub(crate) drho: Vec<f64>,
-    pub(crate) du: Vec<V2>,
+    /// du/dt of each fluid particle at the last right-hand side (m/s²).
+    pub du: Vec<V2>,
     pub(crate) shift: Vec<V2>,
     /// ⟨∇u⟩^L at the shift pass (for the Taylor correction of the shifted velocity).
     pub(crate) grad_u: Vec<M2>,
@@ -313,10 +317,19 @@ impl Solver {
                 self.ghost_s[k] = sg;
             }
         }
+        // V = m/ρ; with `initial.equilibrium` a ghost's volume is its lattice cell, m/ρ0 = Δx²,
+        // whatever its extrapolated pressure (model.md, "Initial state").
+        let nf = if self.params.ghost_lattice_volume {
+            self.parts.n_fluid
+        } else {
+            usize::MAX
+        };
+        let rho0 = self.params.eos.rho0;
         let (vol, m, rho) = (&mut self.vol, &self.parts.m, &self.parts.rho);
         vol.par_iter_mut()
             .zip(m.par_iter().zip(rho.par_iter()))
-            .for_each(|(v, (m, r))| *v = m / r);
+            .enumerate()
+            .for_each(|(i, (v, (m, r)))| *v = if i < nf { m / r } else { m / rho0 });
     }
 
     /// The moment pass: L and λ of the fluid (eqs. 2–3) and, with `gradient`, ⟨∇ρ⟩^L (eq. 8).

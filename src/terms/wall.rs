@@ -52,8 +52,8 @@ pub fn adami2012(
     let (mut sw, mut spw) = (0.0, 0.0);
     let mut srw = V2::zeros();
     let mut suw = V2::zeros();
-    ctx.pairs(g, nbrs, |f, d, r, _| {
-        let w = ctx.kernel.w(r);
+    ctx.weighted_pairs(g, nbrs, |f, d, r, _, cut_w| {
+        let w = ctx.kernel.w(r) * cut_w;
         sw += w;
         spw += p[f] * w;
         srw -= d * (rho[f] * w); // r_gf = −d
