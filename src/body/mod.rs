@@ -769,7 +769,7 @@ impl Cut<'_> {
             m &= m - 1;
             let body = &self.bodies[b];
             if body.x_cut < body.length {
-                // (With the sharp cut, as each particle sees it: the same results as ever.)
+                // The sharp cut takes the ends as each particle sees them.
                 let c = if i < j || body.fade <= 0.0 {
                     body.cut_strength(xi, xj, body.side_of(i), body.side_of(j), self.t)
                 } else {

@@ -90,7 +90,8 @@ pub enum Ghosts {
 /// `ghosts` says. `scal` and `vecs` are the neighbour fields gathered into `blk.s` and
 /// `blk.vx`/`blk.vy`; the first `weighted` scalar columns (the neighbour's volume, or mass: what
 /// every term of the sum is proportional to) are multiplied by the pair's thin-body weight
-/// (`Cut::weight`, 1 but near a thin body's tail), and so is the kernel factor `on_ghost` gets. The caller runs its arithmetic on `blk` after each run (a plain call, not
+/// (`Cut::weight`, 1 but near a thin body's tail), and so is the kernel factor `on_ghost` gets.
+/// The caller runs its arithmetic on `blk` after each run (a plain call, not
 /// a callback, so it is inlined with the SIMD features of `run`).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
