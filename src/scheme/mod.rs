@@ -319,17 +319,16 @@ impl Solver {
         }
         // V = m/ρ; with `initial.equilibrium` a ghost's volume is its lattice cell, m/ρ0 = Δx²,
         // whatever its extrapolated pressure (model.md, "Initial state").
-        let nf = if self.params.ghost_lattice_volume {
-            self.parts.n_fluid
-        } else {
-            usize::MAX
-        };
-        let rho0 = self.params.eos.rho0;
         let (vol, m, rho) = (&mut self.vol, &self.parts.m, &self.parts.rho);
         vol.par_iter_mut()
             .zip(m.par_iter().zip(rho.par_iter()))
-            .enumerate()
-            .for_each(|(i, (v, (m, r)))| *v = if i < nf { m / r } else { m / rho0 });
+            .for_each(|(v, (m, r))| *v = m / r);
+        if self.params.ghost_lattice_volume {
+            let (nf, rho0) = (self.parts.n_fluid, self.params.eos.rho0);
+            for (v, m) in vol[nf..].iter_mut().zip(&m[nf..]) {
+                *v = m / rho0;
+            }
+        }
     }
 
     /// The moment pass: L and λ of the fluid (eqs. 2–3) and, with `gradient`, ⟨∇ρ⟩^L (eq. 8).
