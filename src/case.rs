@@ -924,6 +924,12 @@ pub struct OutputCfg {
     /// `deltafish resume FILE` goes on from one, bit for bit.
     #[serde(default)]
     pub checkpoint_every: Option<f64>,
+    /// Steps between the frames a live viewer (`--spawn`, `--connect`) gets besides the output
+    /// frames (steps); default 0: the output frames only. Live frames are neither recorded nor
+    /// written, carry the classes the step's shifting used (docs/outputs.md, "Live frames"), and
+    /// one is not taken while the viewer still has two waiting (counted as dropped in run.json).
+    #[serde(default)]
+    pub live_every: i64,
 }
 
 impl Default for OutputCfg {
@@ -1348,6 +1354,13 @@ impl Case {
             if e > self.time.t_end {
                 return Err(err("output.checkpoint_every", e, &format!("must be at most time.t_end = {} s (seconds of simulated time, not steps; t_end itself gives one checkpoint, at the end)", self.time.t_end)));
             }
+        }
+        if !(0..=1_000_000).contains(&self.output.live_every) {
+            return Err(err(
+                "output.live_every",
+                self.output.live_every,
+                "must be a whole number of steps in 0..=1000000 (0: live viewers get the output frames only)",
+            ));
         }
         nonneg("initial.perturb", self.initial.perturb, "fraction of Δx")?;
         if self.initial.perturb > 0.5 {

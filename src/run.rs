@@ -60,6 +60,7 @@ pub fn run_from(
         .out_dir
         .as_deref()
         .map_or_else(Vec::new, |dir| output::sinks_for(case, dir));
+    let n_files = files.len();
     let mut sinks: Vec<&mut Box<dyn Sink>> = files.iter_mut().chain(extra.iter_mut()).collect();
     let extras = diagnostics::Extras::of(case, lp.ke0);
     for k in sinks.iter_mut() {
@@ -96,6 +97,7 @@ pub fn run_from(
     let progress = Progress::new(opts.progress, t_end);
     let mut ending = Ending::Completed;
     let steps0 = solver.step;
+    let live_every = case.output.live_every as u64;
     while solver.t < t_end - eps {
         if let Some(sig) = crate::signals::received() {
             ending = Ending::Interrupted(sig);
@@ -123,17 +125,40 @@ pub fn run_from(
                 lp.next_output += 1;
                 sinks.iter_mut().try_for_each(|k| k.sampled(&solver, &lp))
             });
+        } else if written.is_ok() && live_every > 0 && solver.step.is_multiple_of(live_every) {
+            let wanted: Vec<bool> = sinks.iter_mut().map(|k| k.live_wanted()).collect();
+            if wanted.contains(&true) {
+                // A live frame shows the step's own classes: no second surface pass.
+                let row = diagnostics::sample_all(&solver, &extras);
+                let frame = Sample {
+                    case,
+                    solver: &solver,
+                    row: &row,
+                    new: true,
+                };
+                written = sinks
+                    .iter_mut()
+                    .zip(&wanted)
+                    .filter(|(_, w)| **w)
+                    .try_for_each(|(k, _)| k.live(&frame));
+            }
         }
         if let Err(e) = written {
             ending = Ending::OutputFailed(e.to_string());
             break;
         }
-        progress.update(solver.t, solver.step, start.elapsed().as_secs_f64());
+        let live = live_counts(&sinks);
+        progress.update(
+            solver.t,
+            solver.step,
+            start.elapsed().as_secs_f64(),
+            live.map(|c| c.delivered),
+        );
     }
     progress.finish();
     let wall = start.elapsed().as_secs_f64();
     let n_fluid = solver.parts.n_fluid;
-    let summary = Summary {
+    let mut summary = Summary {
         columns: diagnostics::columns_of(case),
         rows: lp.rows.clone(),
         ending,
@@ -141,22 +166,40 @@ pub fn run_from(
         n_fluid,
         wall_seconds: wall,
         particle_steps_per_second: (solver.step - steps0) as f64 * n_fluid as f64 / wall.max(1e-12),
+        live: None,
     };
-    let end = Finish {
-        case,
-        solver: &solver,
-        summary: &summary,
-        loop_state: &lp,
-    };
-    // Every sink is finished, even after one fails; the first error is returned.
+    // Every sink is finished, even after one fails; the first error is returned. The viewers
+    // go first, so that run.json holds their final counts.
     let mut result = Ok(());
-    for k in sinks.iter_mut() {
-        let r = k.finish(&end);
-        if result.is_ok() {
-            result = r;
+    let (file_sinks, viewers) = sinks.split_at_mut(n_files);
+    for group in [viewers, file_sinks] {
+        let end = Finish {
+            case,
+            solver: &solver,
+            summary: &summary,
+            loop_state: &lp,
+        };
+        for k in group.iter_mut() {
+            let r = k.finish(&end);
+            if result.is_ok() {
+                result = r;
+            }
         }
+        summary.live = live_counts(group).or(summary.live);
     }
     result.map(|()| summary)
+}
+
+/// The live counts of the sinks that stream live, summed.
+fn live_counts(sinks: &[&mut Box<dyn Sink>]) -> Option<output::LiveCounts> {
+    sinks
+        .iter()
+        .filter_map(|k| k.live_counts())
+        .reduce(|a, b| output::LiveCounts {
+            delivered: a.delivered + b.delivered,
+            dropped: a.dropped + b.dropped,
+            skipped: a.skipped + b.skipped,
+        })
 }
 
 /// Progress on stderr: a bar on a terminal, a plain line every ~10 % otherwise.
@@ -184,18 +227,22 @@ impl Progress {
         }
     }
 
-    pub fn update(&self, t: f64, step: u64, wall: f64) {
+    /// `live`: frames the live viewer got so far, when there is one.
+    pub fn update(&self, t: f64, step: u64, wall: f64, live: Option<u64>) {
         let frac = (t / self.t_end).clamp(0.0, 1.0);
+        let live = live.map_or(String::new(), |n| {
+            format!(", live {:.1} frames/s", n as f64 / wall.max(1e-9))
+        });
         if let Some(b) = &self.bar {
             b.set_position((frac * 1000.0) as u64);
             b.set_message(format!(
-                "{t:.4} s / {:.4} s, step {step}, {:.1} steps/s",
+                "{t:.4} s / {:.4} s, step {step}, {:.1} steps/s{live}",
                 self.t_end,
                 step as f64 / wall.max(1e-9)
             ));
         } else if self.plain && frac >= self.next_plain.get() {
             eprintln!(
-                "t = {t:.4} s / {:.4} s ({:.0} %), step {step}, {:.1} steps/s, {wall:.1} s",
+                "t = {t:.4} s / {:.4} s ({:.0} %), step {step}, {:.1} steps/s{live}, {wall:.1} s",
                 self.t_end,
                 frac * 100.0,
                 step as f64 / wall.max(1e-9)

@@ -104,6 +104,11 @@ fn wrong_type_and_bad_values_are_refused() {
         ],
     );
     expect_bad(
+        &["output.live_every=-1"],
+        &["output.live_every", "-1", "whole number of steps in 0..=1000000"],
+    );
+    expect_bad(&["output.live_every=2.5"], &["output.live_every"]);
+    expect_bad(
         &["fluid.background_pressure=nan"],
         &["fluid.background_pressure", "NaN", "finite number (Pa)"],
     );

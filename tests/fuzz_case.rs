@@ -58,6 +58,7 @@ const KEYS: &[&str] = &[
     "domain.periodic",
     "output.every",
     "output.checkpoint_every",
+    "output.live_every",
     "walls",
     "diagnostics.probes",
     "diagnostics.probes[0].name",

@@ -136,6 +136,66 @@ fn a_live_stream_reaches_a_real_viewer() {
 }
 
 #[test]
+fn live_frames_reach_the_viewer_between_output_frames_and_change_nothing() {
+    require_viewer();
+    // `output.live_every = 1`: the viewer gets a frame after every step it has room for; the
+    // recording and the series keep the output frames only, and the results are those of a
+    // headless run, byte for byte.
+    let dir = tmp("live_every");
+    let got = dir.join("received.rrd");
+    let port = free_port();
+    let mut viewer = start_viewer(port, &got);
+    let args = |out: &Path| {
+        let mut a: Vec<std::ffi::OsString> = [
+            "run",
+            "cases/taylor_green.toml",
+            "--set",
+            "time.t_end=0.05",
+            "--set",
+            "output.every=0.01",
+            "--out",
+        ]
+        .map(Into::into)
+        .to_vec();
+        a.push(out.into());
+        a
+    };
+    let live = Command::new(bin())
+        .args(args(&dir))
+        .args(["--set", "output.live_every=1", "--connect", &url(port)])
+        .output()
+        .unwrap();
+    assert!(live.status.success(), "{}", String::from_utf8_lossy(&live.stderr));
+    std::thread::sleep(Duration::from_millis(500));
+    stop_viewer(&mut viewer);
+    let headless_dir = tmp("live_every_headless");
+    let headless = Command::new(bin())
+        .args(args(&headless_dir))
+        .arg("--headless")
+        .output()
+        .unwrap();
+    assert!(headless.status.success());
+    let run: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
+    let steps = run["steps"].as_u64().unwrap();
+    let delivered = run["live"]["frames_delivered"].as_u64().unwrap();
+    let skipped = run["live"]["live_frames_skipped"].as_u64().unwrap();
+    let received = deltafish::output::rerun::read::read(&got).unwrap();
+    let frames = received.steps("/fluid/surface").len() as u64;
+    // Every frame counted as delivered is in the viewer's file, and every step gave one frame
+    // (taken or skipped) besides the first output frame.
+    assert_eq!(frames, delivered, "the viewer received {:?}", received.summary());
+    assert_eq!(delivered + skipped, steps + 1, "{run}");
+    assert!(frames > 6, "only {frames} frames reached the viewer in {steps} steps");
+    assert!(run["live"]["frames_per_second"].as_f64().unwrap() > 0.0);
+    assert_eq!(frames_and_rows(&dir.join("recording.rrd"), &dir), (6, 6));
+    assert_eq!(
+        std::fs::read(dir.join("series.csv")).unwrap(),
+        std::fs::read(headless_dir.join("series.csv")).unwrap(),
+        "live frames changed the series"
+    );
+}
+
+#[test]
 fn killing_the_viewer_mid_run_loses_nothing() {
     require_viewer();
     let dir = tmp("killed");
@@ -258,7 +318,8 @@ fn a_stalled_viewer_loses_live_frames_not_recorded_ones() {
     require_viewer();
     // A viewer that stops reading (SIGSTOP): once Rerun's client queue (100 messages) is full
     // the live channel fills, frames are dropped and counted; the recording keeps every frame.
-    // Measured: 94 of 801 frames dropped, peak RSS 175 MB (25 MB recording only).
+    // Measured: 596 of 1601 frames dropped, peak RSS 231 MB (the live stream's frames carry
+    // their per-particle values once, so 800 frames no longer fill Rerun's queue).
     let dir = tmp("stalled");
     let port = free_port();
     let mut viewer = start_viewer(port, &dir.join("received.rrd"));
@@ -268,7 +329,7 @@ fn a_stalled_viewer_loses_live_frames_not_recorded_ones() {
             "run",
             "cases/taylor_green.toml",
             "--set",
-            "time.t_end=1.6",
+            "time.t_end=3.2",
             "--set",
             "output.every=0.002",
             "--connect",
@@ -284,5 +345,5 @@ fn a_stalled_viewer_loses_live_frames_not_recorded_ones() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert!(err.contains("the live stream dropped"), "no drop reported: {err}");
-    assert_eq!(frames_and_rows(&dir.join("recording.rrd"), &dir), (801, 801));
+    assert_eq!(frames_and_rows(&dir.join("recording.rrd"), &dir), (1601, 1601));
 }

@@ -6,7 +6,10 @@
 //! The run loop calls the sinks in this order: `start` once (when resuming, with the rows the
 //! checkpoint carries), `sample` at each output time (the solver showing the frame's surface
 //! classes, `Solver::output_view`), `step` after every step, `sampled` after each output time
-//! (the run's own state and the loop state: checkpoints), and `finish` once, whatever the ending.
+//! (the run's own state and the loop state: checkpoints), and `finish` once, whatever the ending:
+//! the viewers first, then the files (run.json records what the viewers counted).
+//! Between output times, every `output.live_every` steps, a sink that asks for one
+//! (`live_wanted`) gets a live frame (`live`): the run's own state, for viewers only.
 
 pub mod checkpoint;
 pub mod csv;
@@ -64,6 +67,20 @@ pub struct Summary {
     pub wall_seconds: f64,
     /// Fluid particle-steps per second of wall time.
     pub particle_steps_per_second: f64,
+    /// What the live viewer got, when there was one.
+    pub live: Option<LiveCounts>,
+}
+
+/// Frames of a live stream: output frames and live frames together.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct LiveCounts {
+    /// Frames handed to the viewer's connection by its logger thread.
+    pub delivered: u64,
+    /// Output frames the viewer missed because it was still behind (the recording has them).
+    pub dropped: u64,
+    /// Live frames not taken because the viewer was still behind (by design: a slow viewer
+    /// gets fewer frames and costs the solver nothing).
+    pub skipped: u64,
 }
 
 impl Summary {
@@ -127,6 +144,21 @@ pub trait Sink {
     /// `loop_state.rows` and the run's own state back in the solver.
     fn sampled(&mut self, _solver: &Solver, _loop_state: &LoopState) -> io::Result<()> {
         Ok(())
+    }
+    /// Whether the sink takes a live frame now (a live viewer with room for one; a sink that
+    /// streams live counts a refusal as a dropped frame). Asked once after every
+    /// `output.live_every`-th step that is not an output time.
+    fn live_wanted(&mut self) -> bool {
+        false
+    }
+    /// A live frame: the solver as the step left it (λ and the classes its shifting computed
+    /// just before the shift), for viewers only; nothing recorded or written.
+    fn live(&mut self, _sample: &Sample<'_>) -> io::Result<()> {
+        Ok(())
+    }
+    /// The live stream's counts so far, for a sink that has one.
+    fn live_counts(&self) -> Option<LiveCounts> {
+        None
     }
     /// Once, whatever the ending; must leave what the sink wrote readable.
     fn finish(&mut self, _end: &Finish<'_>) -> io::Result<()> {

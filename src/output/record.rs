@@ -62,6 +62,14 @@ fn write_run_json(dir: &Path, case: &Case, summary: Option<&Summary>) -> std::io
         v["wall_seconds"] = json!(s.wall_seconds);
         v["particle_steps_per_second"] = json!(s.particle_steps_per_second);
         v["rows"] = json!(s.rows.len());
+        if let Some(l) = s.live {
+            v["live"] = json!({
+                "frames_delivered": l.delivered,
+                "frames_per_second": l.delivered as f64 / s.wall_seconds.max(1e-9),
+                "output_frames_dropped": l.dropped,
+                "live_frames_skipped": l.skipped,
+            });
+        }
     }
     // The manifest (output::lock): at the start the files the run writes first, at the end
     // every output file in the directory (the next run clears exactly these).

@@ -4,6 +4,8 @@
 //! Two streams: the recording (`.rrd` file) gets every frame — its channel blocks only if the
 //! disk falls behind; the live stream (spawned or connected viewer) gets frames with `try_send`
 //! and drops them when the viewer cannot keep up, counting the drops and saying so in `/log`.
+//! The live stream also gets the live frames (`output.live_every`), which are captured only
+//! when its queue has room, so a slow viewer costs the solver nothing.
 
 pub mod read;
 
@@ -95,6 +97,10 @@ pub const RECORD_FLUSH_EVERY: u64 = 16;
 pub struct RerunSink {
     streams: Vec<Stream>,
     dropped: Arc<AtomicU64>,
+    /// Frames the live logger handed to the viewer's connection.
+    delivered: Arc<AtomicU64>,
+    /// Live frames not taken because the viewer was still two frames behind.
+    skipped: u64,
     frames: u64,
     started: bool,
     finished: bool,
@@ -109,6 +115,7 @@ impl RerunSink {
     pub fn new(save: Option<&Path>, live: Option<Live>) -> Result<Self, String> {
         let recording_id = format!("deltafish-{}", std::process::id());
         let dropped = Arc::new(AtomicU64::new(0));
+        let delivered = Arc::new(AtomicU64::new(0));
         let failed = Arc::new(Mutex::new(None));
         let mut streams = Vec::new();
         if let Some(path) = save {
@@ -117,7 +124,7 @@ impl RerunSink {
                 .save(path)
                 .map_err(|e| format!("cannot record to {}: {e}", path.display()))?;
             let watch = Some((path.display().to_string(), failed.clone()));
-            streams.push(Self::spawn_logger(rec, RECORD_QUEUE, false, None, watch));
+            streams.push(Self::spawn_logger(rec, RECORD_QUEUE, None, watch));
         }
         if let Some(live) = live {
             let b = RecordingStreamBuilder::new("deltafish").recording_id(recording_id);
@@ -132,11 +139,17 @@ impl RerunSink {
                         .map_err(|e| format!("cannot connect to the viewer at {url}: {e}"))?
                 }
             };
-            streams.push(Self::spawn_logger(rec, LIVE_QUEUE, true, Some(dropped.clone()), None));
+            let counters = LiveCounters {
+                dropped: dropped.clone(),
+                delivered: delivered.clone(),
+            };
+            streams.push(Self::spawn_logger(rec, LIVE_QUEUE, Some(counters), None));
         }
         Ok(RerunSink {
             streams,
             dropped,
+            delivered,
+            skipped: 0,
             frames: 0,
             started: false,
             finished: false,
@@ -156,10 +169,10 @@ impl RerunSink {
     fn spawn_logger(
         rec: RecordingStream,
         cap: usize,
-        lossy: bool,
-        dropped: Option<Arc<AtomicU64>>,
+        live: Option<LiveCounters>,
         watch: Option<(String, Arc<Mutex<Option<String>>>)>,
     ) -> Stream {
+        let lossy = live.is_some();
         let (tx, rx) = bounded(cap);
         let (done_tx, done) = bounded(1);
         let thread = std::thread::Builder::new()
@@ -169,7 +182,7 @@ impl RerunSink {
                 "rerun-record".into()
             })
             .spawn(move || {
-                logger(rec, rx, dropped, watch);
+                logger(rec, rx, live, watch);
                 let _ = done_tx.send(());
             })
             .expect("spawn logger thread");
@@ -186,9 +199,13 @@ impl RerunSink {
         self.dropped.load(Ordering::Relaxed)
     }
 
-    fn send_all(&mut self, make: impl Fn() -> Msg) {
+    /// Send to every stream (`live_only`: to the live stream only).
+    fn send_all(&mut self, make: impl Fn() -> Msg, live_only: bool) {
         for s in &mut self.streams {
             let Some(tx) = &s.tx else { continue };
+            if live_only && !s.lossy {
+                continue;
+            }
             if s.lossy {
                 match tx.try_send(make()) {
                     Ok(()) => {}
@@ -219,7 +236,12 @@ impl RerunSink {
 
     fn frame(&mut self, frame: &Arc<Frame>) {
         self.frames += 1;
-        self.send_all(|| Msg::Frame(frame.clone()));
+        self.send_all(|| Msg::Frame(frame.clone()), false);
+    }
+
+    /// The live stream, if it is still connected.
+    fn live_tx(&self) -> Option<&Sender<Msg>> {
+        self.streams.iter().find(|s| s.lossy).and_then(|s| s.tx.as_ref())
     }
 
     fn end(&mut self, ending: &str) {
@@ -279,6 +301,35 @@ impl Sink for RerunSink {
         self.end(&end.summary.ending.describe(end.solver));
         self.failure()
     }
+
+    fn live_wanted(&mut self) -> bool {
+        let Some(tx) = self.live_tx() else { return false };
+        let room = !tx.is_full();
+        if !room {
+            self.skipped += 1;
+        }
+        room && self.started
+    }
+
+    fn live(&mut self, sample: &Sample<'_>) -> std::io::Result<()> {
+        let f = Arc::new(frame::capture(sample.solver, sample.row.to_vec(), Vec::new()));
+        self.send_all(|| Msg::Frame(f.clone()), true);
+        self.failure()
+    }
+
+    fn live_counts(&self) -> Option<crate::output::LiveCounts> {
+        self.streams.iter().any(|s| s.lossy).then(|| crate::output::LiveCounts {
+            delivered: self.delivered.load(Ordering::Relaxed),
+            dropped: self.dropped(),
+            skipped: self.skipped,
+        })
+    }
+}
+
+/// The live logger's counters, shared with the sink.
+struct LiveCounters {
+    dropped: Arc<AtomicU64>,
+    delivered: Arc<AtomicU64>,
 }
 
 impl Drop for RerunSink {
@@ -292,7 +343,7 @@ impl Drop for RerunSink {
 fn logger(
     rec: RecordingStream,
     rx: Receiver<Msg>,
-    dropped: Option<Arc<AtomicU64>>,
+    live: Option<LiveCounters>,
     watch: Option<(String, Arc<Mutex<Option<String>>>)>,
 ) {
     let fail = |e: &dyn std::fmt::Display| {
@@ -316,7 +367,7 @@ fn logger(
             }
             Msg::Frame(f) => {
                 if let Some(i) = &info {
-                    log_frame(&rec, i, &f);
+                    log_frame(&rec, i, &f, live.is_some());
                     frames += 1;
                     if watch.is_some() && frames.is_multiple_of(RECORD_FLUSH_EVERY) {
                         if let Err(e) = rec.flush_blocking() {
@@ -324,8 +375,9 @@ fn logger(
                             return;
                         }
                     }
-                    if let Some(d) = &dropped {
-                        let n = d.load(Ordering::Relaxed);
+                    if let Some(c) = &live {
+                        c.delivered.fetch_add(1, Ordering::Relaxed);
+                        let n = c.dropped.load(Ordering::Relaxed);
                         if n > reported {
                             rec.log(
                                 "log",
@@ -351,7 +403,7 @@ fn logger(
             }
         }
     }
-    if dropped.is_some() {
+    if live.is_some() {
         let _ = rec.flush_with_timeout(Duration::from_secs(3));
         // Never block on a viewer that went away: leak the stream rather than drop it (its Drop
         // would flush without a deadline).
@@ -532,7 +584,9 @@ fn values(frame: &Frame) -> rerun::AnyValues {
         .with_component_from_data("speed", arr(&f.speed))
 }
 
-fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame) {
+/// Log one frame. `lean` (the live stream): the per-particle values go with the surface view's
+/// points only, not with all three views' (a third of the bytes, so the viewer keeps up).
+fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
     rec.set_time_sequence("step", frame.step as i64);
     rec.set_duration_secs("sim_time", frame.t);
     let f = &frame.fluid;
@@ -550,7 +604,9 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame) {
             })),
     )
     .ok();
-    rec.log("fluid/vorticity", &vals).ok();
+    if !lean {
+        rec.log("fluid/vorticity", &vals).ok();
+    }
     let [p0, p1] = info.pressure_range;
     rec.log(
         "fluid/pressure",
@@ -562,7 +618,9 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame) {
             })),
     )
     .ok();
-    rec.log("fluid/pressure", &vals).ok();
+    if !lean {
+        rec.log("fluid/pressure", &vals).ok();
+    }
     rec.log(
         "fluid/surface",
         &rerun::Points2D::new(pos())
