@@ -927,7 +927,7 @@ pub struct OutputCfg {
     /// Steps between the frames a live viewer (`--spawn`, `--connect`) gets besides the output
     /// frames (steps); default 0: the output frames only. Live frames are neither recorded nor
     /// written, carry the classes the step's shifting used (docs/outputs.md, "Live frames"), and
-    /// one is not taken while the viewer still has two waiting (counted as dropped in run.json).
+    /// one is not taken while the viewer still has two waiting (counted as skipped in run.json).
     #[serde(default)]
     pub live_every: i64,
 }

@@ -26,28 +26,37 @@ fn tmp(name: &str) -> std::path::PathBuf {
     common::tmp("rec", name)
 }
 
+/// Run `case` with `sets`, recording to `rrd` (and writing the files into `dir`): the summary
+/// and the frames the solver produced.
+fn record(case: &str, sets: &[&str], rrd: &std::path::Path, dir: &std::path::Path) -> (run::Summary, Vec<Arc<Frame>>) {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let case = Case::load(std::path::Path::new(case), &sets).unwrap();
+    let kept = Arc::new(Mutex::new(Vec::new()));
+    let mut sinks: Vec<Box<dyn Sink>> = vec![
+        Box::new(RerunSink::new(Some(rrd), None).unwrap()),
+        Box::new(Keep(kept.clone())),
+    ];
+    let opts = Options {
+        out_dir: Some(dir.to_path_buf()),
+        progress: false,
+        max_steps: None,
+    };
+    let s = run::run_with(&case, &opts, &mut sinks).unwrap();
+    drop(sinks);
+    let frames = kept.lock().unwrap().clone();
+    (s, frames)
+}
+
 #[test]
 fn a_recorded_run_decodes_with_every_path_timeline_and_frame() {
     let dir = tmp("tg");
     let rrd = dir.join("tg.rrd");
-    let sets = ["time.t_end=0.05", "output.every=0.01"].map(String::from);
-    let case = Case::load(std::path::Path::new("cases/taylor_green.toml"), &sets).unwrap();
-    let kept = Arc::new(Mutex::new(Vec::new()));
-    let mut sinks: Vec<Box<dyn Sink>> = vec![
-        Box::new(RerunSink::new(Some(&rrd), None).unwrap()),
-        Box::new(Keep(kept.clone())),
-    ];
-    let s = run::run_with(
-        &case,
-        &Options {
-            out_dir: Some(dir.clone()),
-            progress: false,
-            max_steps: None,
-        },
-        &mut sinks,
-    )
-    .unwrap();
-    drop(sinks);
+    let (s, frames) = record(
+        "cases/taylor_green.toml",
+        &["time.t_end=0.05", "output.every=0.01"],
+        &rrd,
+        &dir,
+    );
     assert_eq!(s.rows.len(), 6);
     let d = deltafish::output::rerun::read::read(&rrd).unwrap();
     let paths = d.entity_paths();
@@ -79,7 +88,6 @@ fn a_recorded_run_decodes_with_every_path_timeline_and_frame() {
     assert!(d.archetypes("/log").contains("rerun.archetypes.TextLog"));
     assert!(d.archetypes("/plots/linf").contains("rerun.archetypes.Scalars"));
     assert!(d.blueprint_chunks > 0, "no blueprint sent");
-    let frames = kept.lock().unwrap().clone();
     assert_eq!(frames.len(), 6);
     for e in [
         "/fluid/vorticity",
@@ -144,24 +152,12 @@ fn a_fish_recording_holds_its_body_outline_particles_and_plots() {
     // body series under /plots/bodies/<name>/...; bodies.csv has a row every step.
     let dir = tmp("fish");
     let rrd = dir.join("fish.rrd");
-    let sets = ["time.t_end=0.0556", "output.every=0.0278"].map(String::from);
-    let case = Case::load(std::path::Path::new("cases/fish.toml"), &sets).unwrap();
-    let kept = Arc::new(Mutex::new(Vec::new()));
-    let mut sinks: Vec<Box<dyn Sink>> = vec![
-        Box::new(RerunSink::new(Some(&rrd), None).unwrap()),
-        Box::new(Keep(kept.clone())),
-    ];
-    let s = run::run_with(
-        &case,
-        &Options {
-            out_dir: Some(dir.clone()),
-            progress: false,
-            max_steps: None,
-        },
-        &mut sinks,
-    )
-    .unwrap();
-    drop(sinks);
+    let (s, frames) = record(
+        "cases/fish.toml",
+        &["time.t_end=0.0556", "output.every=0.0278"],
+        &rrd,
+        &dir,
+    );
     let d = deltafish::output::rerun::read::read(&rrd).unwrap();
     assert!(d
         .archetypes("/bodies/fish/outline")
@@ -173,7 +169,6 @@ fn a_fish_recording_holds_its_body_outline_particles_and_plots() {
         let p = format!("/plots/bodies/fish/{q}");
         assert!(d.archetypes(&p).contains("rerun.archetypes.Scalars"), "{p}");
     }
-    let frames = kept.lock().unwrap().clone();
     assert_eq!(
         d.steps("/bodies/fish/outline"),
         frames.iter().map(|f| f.step as i64).collect()
@@ -186,6 +181,83 @@ fn a_fish_recording_holds_its_body_outline_particles_and_plots() {
     let (names, rows) = deltafish::output::csv::read(&dir.join("bodies.csv")).unwrap();
     assert_eq!(rows.len() as u64, s.steps, "one bodies.csv row per step");
     assert!(names.contains(&"body.fish.fx_viscous".to_string()));
+}
+
+#[test]
+fn the_view_following_a_body_holds_the_fluid_round_it_and_its_wake() {
+    // /follow/<name>/vorticity: the fluid inside the outline's box stretched one L downstream
+    // and widened by 0.3 L, recorded each frame beside the outline, so the view fits the fish
+    // and its near wake wherever it swims.
+    let dir = tmp("follow");
+    let rrd = dir.join("fish.rrd");
+    let (_, frames) = record(
+        "cases/fish.toml",
+        &["time.t_end=0.0556", "output.every=0.0278"],
+        &rrd,
+        &dir,
+    );
+    let d = deltafish::output::rerun::read::read(&rrd).unwrap();
+    let f = frames.last().unwrap();
+    let near = d.positions("/follow/fish/vorticity", f.step as i64).unwrap();
+    let outline = &f.bodies[0].outline;
+    let (l, margin) = (0.37f32, 0.3f32 * 0.37);
+    let (x0, x1) = outline
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(a, b), p| (a.min(p[0]), b.max(p[0])));
+    let (y0, y1) = outline
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(a, b), p| (a.min(p[1]), b.max(p[1])));
+    // The fish swims towards +x: its wake box reaches one L behind the tail (−x).
+    let inside = |p: &[f32; 2]| {
+        p[0] >= x0 - l - margin - 1e-4
+            && p[0] <= x1 + margin + 1e-4
+            && p[1] >= y0 - margin - 1e-4
+            && p[1] <= y1 + margin + 1e-4
+    };
+    assert!(near.iter().all(inside), "a followed particle lies outside the box");
+    // Every fluid particle in the box is there (Δx = L/25: the box holds ~1 500).
+    let all = &f.fluid.positions;
+    let expected = all.iter().filter(|p| {
+        let m = 1e-4;
+        p[0] >= x0 - l - margin + m && p[0] <= x1 + margin - m && p[1] >= y0 - margin + m && p[1] <= y1 + margin - m
+    });
+    assert!(expected.count() <= near.len());
+    assert!(
+        near.len() > 500 && near.len() < all.len() / 5,
+        "{} of {}",
+        near.len(),
+        all.len()
+    );
+    assert!(d
+        .archetypes("/follow/fish/outline")
+        .contains("rerun.archetypes.LineStrips2D"));
+}
+
+#[test]
+fn the_default_layout_has_one_series_view_per_family_with_units() {
+    use deltafish::output::rerun::plot_views;
+    let case = Case::load(std::path::Path::new("cases/fish.toml"), &[]).unwrap();
+    let columns = deltafish::diagnostics::columns_of(&case);
+    let (run, bodies) = plot_views(&columns);
+    assert_eq!(bodies.len(), 1);
+    let (name, views) = &bodies[0];
+    assert_eq!(name, "fish");
+    let titles: Vec<&str> = views.iter().map(|v| v.title.as_str()).collect();
+    assert_eq!(titles[0], "fish: velocity (m/s)");
+    assert_eq!(titles[1], "fish: force and its pressure and viscous parts (N/m)");
+    assert_eq!(titles[2], "fish: power (W/m)");
+    // Every series column but t and step in exactly one view, and every title ends in a unit.
+    let all: Vec<&String> = run.iter().chain(views).flat_map(|v| &v.entities).collect();
+    for c in &columns[2..] {
+        let path = format!("/{}", deltafish::output::rerun::plot_path(&c.name));
+        assert_eq!(all.iter().filter(|e| ***e == path).count(), 1, "{path}");
+    }
+    assert_eq!(all.len(), columns.len() - 2);
+    for v in run.iter().chain(views) {
+        assert!(v.title.ends_with(')'), "{} has no unit", v.title);
+    }
+    let forces = views.iter().find(|v| v.title.contains("force and")).unwrap();
+    assert_eq!(forces.entities.len(), 4, "fx, its two parts and fy together");
 }
 
 #[test]

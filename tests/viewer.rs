@@ -301,6 +301,7 @@ fn the_real_viewer_opens_a_recording_and_draws_it() {
         .arg("--headless")
         .arg(&rrd)
         .args(["--window-size", "800x450", "--screenshot-to"])
+        .env("RUST_LOG", "error") // no notification toasts over the views
         .arg(&png)
         .env("RERUN_ANALYTICS", "false")
         .output()

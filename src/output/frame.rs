@@ -32,7 +32,18 @@ pub struct BodyFrame {
     pub outline: Vec<[f32; 2]>,
     /// Ghost particle positions (m).
     pub particles: Vec<[f32; 2]>,
+    /// The fluid round the body and its near wake (indices into the frame's fluid arrays): the
+    /// outline's bounding box, stretched one body length downstream and widened by
+    /// `FOLLOW_MARGIN` L each way, for the view that follows the body.
+    pub near: Vec<u32>,
+    /// That box: [lower-left, upper-right] (m).
+    pub follow_box: [[f32; 2]; 2],
 }
+
+/// Margin of the following view's box round the body and its near wake (× body length).
+pub const FOLLOW_MARGIN: f64 = 0.3;
+/// How far behind the tail the following view's box reaches (× body length).
+pub const FOLLOW_WAKE: f64 = 1.0;
 
 /// One output frame.
 #[derive(Clone, Debug)]
@@ -66,6 +77,9 @@ pub struct RunInfo {
     pub vorticity_max: f32,
     /// Whether the case has a free surface (normals are drawn).
     pub free_surface: bool,
+    /// Whether a side of the domain is neither periodic nor a wall: the fluid has a free
+    /// surface there (then each body gets a following view of the classes).
+    pub open_side: bool,
     /// Domain box (m) for the view bounds.
     pub domain: [[f32; 2]; 2],
 }
@@ -120,6 +134,14 @@ impl RunInfo {
             pressure_range: [p0, p1],
             vorticity_max: wmax,
             free_surface: !(case.domain.periodic[0] && case.domain.periodic[1]),
+            open_side: {
+                use crate::case::Side;
+                let walled = |side: Side| case.walls.iter().any(|w| w.side == side);
+                let [px, py] = case.domain.periodic;
+                let closed_x = px || (walled(Side::Left) && walled(Side::Right));
+                let closed_y = py || (walled(Side::Bottom) && walled(Side::Top));
+                !(closed_x && closed_y)
+            },
             domain: [
                 [case.domain.min[0] as f32, case.domain.min[1] as f32],
                 [case.domain.max[0] as f32, case.domain.max[1] as f32],
@@ -164,10 +186,36 @@ pub fn capture(s: &Solver, row: Vec<f64>, log: Vec<String>) -> Frame {
     let bodies = s
         .bodies
         .iter()
-        .map(|b| BodyFrame {
-            name: b.name.clone(),
-            outline: b.outline(s.t, 60).into_iter().map(p32).collect(),
-            particles: b.range().map(|i| p32(s.parts.x[i])).collect(),
+        .map(|b| {
+            let outline = b.outline(s.t, 60);
+            // The box: the outline's, and the same moved one wake length along the body's axis
+            // from head to tail (φ), widened by the margin.
+            let (mut lo, mut hi) = (crate::V2::repeat(f64::INFINITY), crate::V2::repeat(f64::NEG_INFINITY));
+            let wake = crate::V2::new(b.phi.cos(), b.phi.sin()) * (FOLLOW_WAKE * b.length);
+            for p in outline.iter().flat_map(|&p| [p, p + wake]) {
+                lo = lo.inf(&p);
+                hi = hi.sup(&p);
+            }
+            let m = crate::V2::repeat(FOLLOW_MARGIN * b.length);
+            let (lo, hi) = (lo - m, hi + m);
+            let near = f
+                .positions
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| {
+                    let (x, y) = (p[0] as f64, p[1] as f64);
+                    x >= lo.x && x <= hi.x && y >= lo.y && y <= hi.y
+                })
+                .map(|(k, _)| k as u32)
+                .collect();
+            let follow_box = [[lo.x as f32, lo.y as f32], [hi.x as f32, hi.y as f32]];
+            BodyFrame {
+                name: b.name.clone(),
+                outline: outline.into_iter().map(p32).collect(),
+                particles: b.range().map(|i| p32(s.parts.x[i])).collect(),
+                near,
+                follow_box,
+            }
         })
         .collect();
     Frame {

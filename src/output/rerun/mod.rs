@@ -9,6 +9,7 @@
 
 pub mod read;
 
+use crate::diagnostics::Column;
 use crate::output::frame::{self, Frame, RunInfo};
 use crate::output::{Finish, Sample, Sink};
 use crossbeam_channel::{bounded, Receiver, Sender, TrySendError};
@@ -453,7 +454,7 @@ pub const CLASS_COLOURS: [[u8; 3]; 3] = [[150, 170, 190], [250, 170, 30], [220, 
 fn log_static(rec: &RecordingStream, info: &RunInfo) {
     // Rerun's 2-D views have y pointing down; the solver's y points up (gravity is −y). Flip each
     // spatial subtree once (a transform at the root is ignored), so positions stay the solver's.
-    for root in ["fluid", "walls", "bodies", "probes"] {
+    for root in ["fluid", "walls", "bodies", "probes", "follow"] {
         rec.log_static(root, &rerun::Transform3D::from_scale([1.0, -1.0, 1.0]))
             .ok();
     }
@@ -481,6 +482,7 @@ fn log_static(rec: &RecordingStream, info: &RunInfo) {
         ),
     ]);
     rec.log_static("fluid/surface", &ctx).ok();
+    rec.log_static("follow", &ctx).ok();
     rec.log_static(
         "fluid/legend",
         &rerun::TextDocument::new(format!(
@@ -531,17 +533,124 @@ fn log_static(rec: &RecordingStream, info: &RunInfo) {
             .ok();
         }
     }
-    blueprint()
+    blueprint(&info.columns, info.open_side)
         .send(rec, rerun::blueprint::BlueprintActivation::default())
         .ok();
 }
 
-/// The default layout: three fluid views side by side, the series below (recording.md).
-pub fn blueprint() -> rerun::blueprint::Blueprint {
+/// One time-series view of the default layout: its title (with the unit) and its entities.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlotView {
+    pub title: String,
+    pub entities: Vec<String>,
+}
+
+/// The names of the bodies that have series columns, in order.
+pub fn body_names(columns: &[Column]) -> Vec<String> {
+    let mut names: Vec<String> = Vec::new();
+    for c in columns {
+        if let Some((name, _)) = c.name.strip_prefix("body.").and_then(|r| r.rsplit_once('.')) {
+            if !names.iter().any(|n| n == name) {
+                names.push(name.to_string());
+            }
+        }
+    }
+    names
+}
+
+/// The series views of the default layout: the run's own (time step, energy, errors, counts,
+/// probes…) and, per body, one per family (position, velocity, yaw, forces, thrust by quarter,
+/// power, torque), each titled with its unit. Every series column is in exactly one view.
+pub fn plot_views(columns: &[Column]) -> (Vec<PlotView>, Vec<(String, Vec<PlotView>)>) {
+    const BODY: [(&str, &[&str]); 8] = [
+        ("velocity (m/s)", &["vx", "vy"]),
+        (
+            "force and its pressure and viscous parts (N/m)",
+            &["fx", "fx_pressure", "fx_viscous", "fy"],
+        ),
+        ("power (W/m)", &["power"]),
+        (
+            "pressure thrust by body quarter, head to tail (N/m)",
+            &["fx_pressure_q1", "fx_pressure_q2", "fx_pressure_q3", "fx_pressure_q4"],
+        ),
+        ("position (m)", &["x", "y"]),
+        ("yaw θ (rad) and ω (rad/s)", &["theta", "omega"]),
+        ("torque (N·m/m)", &["torque"]),
+        ("x force of a uniform 1 Pa (m)", &["fx_per_pa"]),
+    ];
+    const RUN: [(&str, &[&str]); 6] = [
+        ("time step Δt (s)", &["dt"]),
+        ("kinetic energy (J/m)", &["kinetic_energy"]),
+        ("largest fluid speed (m/s)", &["max_speed"]),
+        ("Taylor–Green errors (–)", &["linf", "l1", "p_l1", "ke_ratio"]),
+        (
+            "counts: clamped shifts, free-surface particles (–)",
+            &["shifts_clamped", "free_surface_particles"],
+        ),
+        ("fluid mass (kg/m)", &["mass"]),
+    ];
+    let mut run: Vec<PlotView> = Vec::new();
+    let mut probes = Vec::new();
+    let mut bodies: Vec<(String, Vec<PlotView>)> = body_names(columns).into_iter().map(|n| (n, Vec::new())).collect();
+    let add =
+        |views: &mut Vec<PlotView>, title: String, entity: String| match views.iter_mut().find(|v| v.title == title) {
+            Some(v) => v.entities.push(entity),
+            None => views.push(PlotView {
+                title,
+                entities: vec![entity],
+            }),
+        };
+    for c in columns {
+        if c.name == "t" || c.name == "step" {
+            continue;
+        }
+        let path = format!("/{}", plot_path(&c.name));
+        if let Some((name, q)) = c.name.strip_prefix("body.").and_then(|r| r.rsplit_once('.')) {
+            let title = BODY
+                .iter()
+                .find(|(_, qs)| qs.contains(&q))
+                .map_or(format!("{q} ({})", c.unit), |(t, _)| t.to_string());
+            if let Some((_, views)) = bodies.iter_mut().find(|(n, _)| n == name) {
+                add(views, format!("{name}: {title}"), path);
+            }
+        } else if c.unit == "Pa" {
+            probes.push(path);
+        } else {
+            let title = RUN
+                .iter()
+                .find(|(_, qs)| qs.contains(&c.name.as_str()))
+                .map_or(format!("{} ({})", c.name, c.unit), |(t, _)| t.to_string());
+            add(&mut run, title, path);
+        }
+    }
+    // The body views in the order of BODY, the run's in the order of RUN.
+    let rank =
+        |t: &str, table: &[(&str, &[&str])]| table.iter().position(|(x, _)| t.ends_with(x)).unwrap_or(table.len());
+    for (_, views) in &mut bodies {
+        views.sort_by_key(|v| rank(&v.title, &BODY));
+    }
+    run.sort_by_key(|v| rank(&v.title, &RUN));
+    if !probes.is_empty() {
+        run.insert(
+            0,
+            PlotView {
+                title: "probe pressure (Pa)".into(),
+                entities: probes,
+            },
+        );
+    }
+    (run, bodies)
+}
+
+/// The default layout (docs/outputs.md, "Default layout"): the three fluid views side by side and
+/// a view following each body; below, the series views in tabs (each body's, then the run's)
+/// beside the legend. With a free surface each body has a second following view, of the λ
+/// classes and the normals.
+pub fn blueprint(columns: &[Column], free_surface: bool) -> rerun::blueprint::Blueprint {
     use rerun::blueprint::components::PanelState;
     use rerun::blueprint::{
-        Blueprint, BlueprintPanel, Horizontal, SelectionPanel, Spatial2DView, TextDocumentView, TimePanel,
-        TimeSeriesView, Vertical,
+        Blueprint, BlueprintPanel, ContainerLike, Grid, Horizontal, SelectionPanel, Spatial2DView, Tabs,
+        TextDocumentView, TimePanel, TimeSeriesView, Vertical,
     };
     let view = |name: &str, what: &str| {
         Spatial2DView::new(name).with_origin("/").with_contents([
@@ -551,17 +660,55 @@ pub fn blueprint() -> rerun::blueprint::Blueprint {
             "/probes/**".into(),
         ])
     };
+    let (run, bodies) = plot_views(columns);
+    let grid = |name: String, views: &[PlotView]| -> ContainerLike {
+        Grid::new(views.iter().map(|v| {
+            TimeSeriesView::new(v.title.clone())
+                .with_origin("/plots")
+                .with_contents(v.entities.clone())
+                .into()
+        }))
+        .with_grid_columns(2)
+        .with_name(name)
+        .into()
+    };
+    // Each body's view first and widest (the toasts of a headless viewer sit on the right).
+    let mut top: Vec<ContainerLike> = Vec::new();
+    let mut shares = Vec::new();
+    let mut tabs: Vec<ContainerLike> = Vec::new();
+    for (name, views) in &bodies {
+        let follow = |title: &str, what: &str| -> ContainerLike {
+            Spatial2DView::new(format!("following {name}: {title}"))
+                .with_origin("/")
+                .with_contents([format!("/follow/{name}/{what}"), format!("/follow/{name}/outline")])
+                .into()
+        };
+        top.push(follow("vorticity ω_z", "vorticity"));
+        shares.push(2.0);
+        if free_surface {
+            top.push(follow("surface class (λ)", "surface/**"));
+            shares.push(2.0);
+        }
+        let (first, more) = views.split_at(views.len().min(4));
+        tabs.push(grid(name.clone(), first));
+        if !more.is_empty() {
+            tabs.push(grid(format!("{name}: more"), more));
+        }
+    }
+    tabs.push(grid("run".into(), &run));
+    top.extend([
+        view("vorticity ω_z", "/fluid/vorticity").into(),
+        view("pressure p", "/fluid/pressure").into(),
+        view("surface class (λ)", "/fluid/surface/**").into(),
+    ]);
+    shares.extend([1.0; 3]);
     Blueprint::new(Vertical::new([
+        Horizontal::new(top).with_column_shares(shares).into(),
         Horizontal::new([
-            view("vorticity ω_z", "/fluid/vorticity").into(),
-            view("pressure p", "/fluid/pressure").into(),
-            view("surface class (λ)", "/fluid/surface/**").into(),
-        ])
-        .into(),
-        Horizontal::new([
-            TimeSeriesView::new("series").with_origin("/plots").into(),
+            Tabs::new(tabs).into(),
             TextDocumentView::new("legend").with_origin("/fluid/legend").into(),
         ])
+        .with_column_shares([3.0, 1.0])
         .into(),
     ]))
     .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
@@ -640,6 +787,46 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
         .ok();
     }
     for b in &frame.bodies {
+        // The following view: the fluid round the body and its wake, and the outline again, in
+        // their own subtree so that the view fits them (a box that moves with the body).
+        let near = |v: &[f32]| b.near.iter().map(|&k| v[k as usize]).collect::<Vec<f32>>();
+        rec.log(
+            format!("follow/{}/vorticity", b.name),
+            &rerun::Points2D::new(b.near.iter().map(|&k| f.positions[k as usize]))
+                .with_radii([r])
+                .with_colors(near(&f.vorticity).into_iter().map(|w| {
+                    let c = diverging(w, wmax);
+                    rerun::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3])
+                })),
+        )
+        .ok();
+        if info.open_side {
+            rec.log(
+                format!("follow/{}/surface", b.name),
+                &rerun::Points2D::new(b.near.iter().map(|&k| f.positions[k as usize]))
+                    .with_radii([r])
+                    .with_class_ids(b.near.iter().map(|&k| f.class[k as usize] as u16)),
+            )
+            .ok();
+            let len = 2.0 * info.dx;
+            let [lo, hi] = b.follow_box;
+            let inside = |o: &[f32; 2]| o[0] >= lo[0] && o[0] <= hi[0] && o[1] >= lo[1] && o[1] <= hi[1];
+            let normals: Vec<_> = f.normals.iter().filter(|(o, _)| inside(o)).collect();
+            rec.log(
+                format!("follow/{}/surface/normals", b.name),
+                &rerun::Arrows2D::from_vectors(normals.iter().map(|(_, n)| [n[0] * len, n[1] * len]))
+                    .with_origins(normals.iter().map(|(o, _)| *o))
+                    .with_colors([rerun::Color::from_rgb(30, 30, 30)]),
+            )
+            .ok();
+        }
+        rec.log(
+            format!("follow/{}/outline", b.name),
+            &rerun::LineStrips2D::new([b.outline.clone()])
+                .with_colors([rerun::Color::from_rgb(20, 20, 20)])
+                .with_radii([r / 2.0]),
+        )
+        .ok();
         rec.log(
             format!("bodies/{}/outline", b.name),
             &rerun::LineStrips2D::new([b.outline.clone()])
