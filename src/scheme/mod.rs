@@ -557,6 +557,19 @@ impl Solver {
 
     /// Vorticity ω_z of the fluid (1/s); call after `surface` so L is current.
     pub fn vorticity(&self) -> Vec<f64> {
+        let mut w = vec![0.0; self.parts.n_fluid];
+        let pass = VorticityPass {
+            ctx: self.ctx(),
+            vol: &self.vol,
+            parts: &self.parts,
+        };
+        block::par_fill_pass(&self.nl, &mut w, &pass);
+        w
+    }
+
+    /// `vorticity` one pair at a time (`vorticity::vorticity`): the reference the blocked pass
+    /// is tested against.
+    pub fn vorticity_scalar(&self) -> Vec<f64> {
         let nf = self.parts.n_fluid;
         let ctx = self.ctx();
         let (vol, u, l) = (&self.vol, &self.parts.u, &self.parts.l);

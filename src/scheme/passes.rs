@@ -379,3 +379,58 @@ impl block::PairPass for NormalPass<'_> {
         (n, class)
     }
 }
+
+/// Vorticity ω_z = ∂v/∂x − ∂u/∂y of each fluid particle from the renormalised gradient
+/// ⟨∇u⟩^L = [Σ_j (u_j − u_i) ⊗ ∇_iW_ij V_j] L_iᵀ (model.md, "Vorticity"), ghosts included: the
+/// blocked form of `vorticity::vorticity`, the same sum in another order.
+pub(super) struct VorticityPass<'a> {
+    pub(super) ctx: PairCtx<'a>,
+    pub(super) vol: &'a [f64],
+    pub(super) parts: &'a Particles,
+}
+
+impl block::PairPass for VorticityPass<'_> {
+    type Scratch = Box<Block<1, 1>>;
+    type Out = f64;
+
+    fn scratch(&self) -> Self::Scratch {
+        Block::new()
+    }
+
+    #[inline(always)]
+    fn particle(&self, blk: &mut Self::Scratch, i: usize, nb: crate::pairs::neighbours::Nbrs) -> Self::Out {
+        let (p, kernel) = (self.parts, self.ctx.kernel);
+        let ui = p.u[i];
+        let mut a = [F4::default(); 4];
+        for run in block::runs(nb) {
+            block::fill(
+                &self.ctx,
+                i,
+                run,
+                p.n_fluid,
+                Ghosts::InBlock,
+                [self.vol],
+                1,
+                [&p.u[..]],
+                blk,
+                |_, _, _, _| {},
+            );
+            let b = &**blk;
+            let mut c = 0;
+            while c < b.n {
+                let (dx, dy) = (F4::at(&b.dx, c), F4::at(&b.dy, c));
+                let t = kernel.grad_factor4(F4::at(&b.r2, c).sqrt()) * F4::at(&b.s[0], c);
+                let u_ji = [F4::at(&b.vx[0], c) - ui.x, F4::at(&b.vy[0], c) - ui.y];
+                let gu = vorticity::velocity_gradient_pair(u_ji, [dx, dy], t);
+                a[0] += gu[0];
+                a[1] += gu[1];
+                a[2] += gu[2];
+                a[3] += gu[3];
+                c += LANES;
+            }
+        }
+        let t = a.map(F4::sum);
+        let g = M2::new(t[0], t[1], t[2], t[3]) * p.l[i].transpose();
+        g[(1, 0)] - g[(0, 1)]
+    }
+}

@@ -114,7 +114,9 @@ fn check(path: &str, sets: &[&str]) {
     // The output pass (B, L, λ without the shift).
     s.surface(None);
     let lam_out = rel_diff(&lam, &s.parts.lambda[..nf]);
-    eprintln!("{path}: relative differences dρ/dt {e_rho:.1e}, du/dt {e_u:.1e}, ∇ρ {e_g:.1e} (λ {e_lam0:.1e}), λ {e_lam:.1e} / {lam_out:.1e}, δr {e_sh:.1e}, n {e_n:.1e}");
+    // The frames' vorticity.
+    let e_w = rel_diff(&s.vorticity_scalar(), &s.vorticity());
+    eprintln!("{path}: relative differences dρ/dt {e_rho:.1e}, du/dt {e_u:.1e}, ∇ρ {e_g:.1e} (λ {e_lam0:.1e}), λ {e_lam:.1e} / {lam_out:.1e}, δr {e_sh:.1e}, n {e_n:.1e}, ω {e_w:.1e}");
     // Round-off of reordered sums of about 50 terms (measured at most 2.1e-14).
     for (what, e) in [
         ("drho", e_rho),
@@ -125,6 +127,7 @@ fn check(path: &str, sets: &[&str]) {
         ("lambda (output)", lam_out),
         ("shift", e_sh),
         ("normal", e_n),
+        ("vorticity", e_w),
     ] {
         assert!(e < 1e-12, "{path}: {what} differs by {e:e}");
     }
