@@ -578,7 +578,8 @@ pub fn plot_views(columns: &[Column]) -> (Vec<PlotView>, Vec<(String, Vec<PlotVi
         ("torque (N·m/m)", &["torque"]),
         ("x force of a uniform 1 Pa (m)", &["fx_per_pa"]),
     ];
-    const RUN: [(&str, &[&str]); 6] = [
+    const RUN: [(&str, &[&str]); 7] = [
+        ("surge front, from the left wall (m)", &["front_x"]),
         ("time step Δt (s)", &["dt"]),
         ("kinetic energy (J/m)", &["kinetic_energy"]),
         ("largest fluid speed (m/s)", &["max_speed"]),
