@@ -614,6 +614,9 @@ impl Body {
         } else if (sa != 0 && qb.x > l) || (sb != 0 && qa.x > l) {
             return true;
         }
+        if sa == 0 && sb == 0 && self.beyond_midline(qa, qb) {
+            return false;
+        }
         let dq = qb - qa;
         let Some((t0, t1)) = clip(qa, dq, x0, self.x_cut_end, l) else {
             return false;
@@ -674,6 +677,9 @@ impl Body {
             };
         }
         // Fluid–fluid: where, if anywhere in [x_cut, L], the segment crosses the midline.
+        if self.beyond_midline(qa, qb) {
+            return 0.0;
+        }
         let dq = qb - qa;
         let Some((t0, t1)) = clip(qa, dq, x0, l, l) else {
             return 0.0;
@@ -695,6 +701,16 @@ impl Body {
             }
         };
         (1.0 - tip(xc)) * end(qa) * end(qb)
+    }
+
+    /// Whether two body-frame points lie on the same side of every midline the body can take,
+    /// beyond its largest deflection |h| ≤ h_max (a1, a2 ≤ 1; with a margin far above rounding):
+    /// then the segment between them cannot cross it, and `crosses` and `cut_strength` need no
+    /// midline evaluation (the same answer, without the two sines).
+    #[inline]
+    fn beyond_midline(&self, qa: V2, qb: V2) -> bool {
+        let bound = self.undulation.map_or(0.0, |u| u.h_max) * (1.0 + 1e-9) + f64::MIN_POSITIVE;
+        qa.y.min(qb.y) > bound || qa.y.max(qb.y) < -bound
     }
 
     /// Side of particle i if it is one of this body's ghosts, else 0.
