@@ -230,22 +230,26 @@ impl Progress {
     /// `live`: frames the live viewer got so far, when there is one.
     pub fn update(&self, t: f64, step: u64, wall: f64, live: Option<u64>) {
         let frac = (t / self.t_end).clamp(0.0, 1.0);
-        let live = live.map_or(String::new(), |n| {
-            format!(", live {:.1} frames/s", n as f64 / wall.max(1e-9))
-        });
+        let live = || {
+            live.map_or(String::new(), |n| {
+                format!(", live {:.1} frames/s", n as f64 / wall.max(1e-9))
+            })
+        };
         if let Some(b) = &self.bar {
             b.set_position((frac * 1000.0) as u64);
             b.set_message(format!(
-                "{t:.4} s / {:.4} s, step {step}, {:.1} steps/s{live}",
+                "{t:.4} s / {:.4} s, step {step}, {:.1} steps/s{}",
                 self.t_end,
-                step as f64 / wall.max(1e-9)
+                step as f64 / wall.max(1e-9),
+                live()
             ));
         } else if self.plain && frac >= self.next_plain.get() {
             eprintln!(
-                "t = {t:.4} s / {:.4} s ({:.0} %), step {step}, {:.1} steps/s{live}, {wall:.1} s",
+                "t = {t:.4} s / {:.4} s ({:.0} %), step {step}, {:.1} steps/s{}, {wall:.1} s",
                 self.t_end,
                 frac * 100.0,
-                step as f64 / wall.max(1e-9)
+                step as f64 / wall.max(1e-9),
+                live()
             );
             self.next_plain.set(self.next_plain.get() + 0.1);
         }

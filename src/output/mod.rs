@@ -146,7 +146,7 @@ pub trait Sink {
         Ok(())
     }
     /// Whether the sink takes a live frame now (a live viewer with room for one; a sink that
-    /// streams live counts a refusal as a dropped frame). Asked once after every
+    /// streams live counts a refusal as a skipped frame). Asked once after every
     /// `output.live_every`-th step that is not an output time.
     fn live_wanted(&mut self) -> bool {
         false

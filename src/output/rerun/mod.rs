@@ -549,7 +549,7 @@ pub struct PlotView {
 pub fn body_names(columns: &[Column]) -> Vec<String> {
     let mut names: Vec<String> = Vec::new();
     for c in columns {
-        if let Some((name, _)) = c.name.strip_prefix("body.").and_then(|r| r.rsplit_once('.')) {
+        if let Some((name, _)) = body_column(&c.name) {
             if !names.iter().any(|n| n == name) {
                 names.push(name.to_string());
             }
@@ -606,7 +606,7 @@ pub fn plot_views(columns: &[Column]) -> (Vec<PlotView>, Vec<(String, Vec<PlotVi
             continue;
         }
         let path = format!("/{}", plot_path(&c.name));
-        if let Some((name, q)) = c.name.strip_prefix("body.").and_then(|r| r.rsplit_once('.')) {
+        if let Some((name, q)) = body_column(&c.name) {
             let title = BODY
                 .iter()
                 .find(|(_, qs)| qs.contains(&q))
@@ -645,9 +645,9 @@ pub fn plot_views(columns: &[Column]) -> (Vec<PlotView>, Vec<(String, Vec<PlotVi
 
 /// The default layout (docs/outputs.md, "Default layout"): the three fluid views side by side and
 /// a view following each body; below, the series views in tabs (each body's, then the run's)
-/// beside the legend. With a free surface each body has a second following view, of the λ
-/// classes and the normals.
-pub fn blueprint(columns: &[Column], free_surface: bool) -> rerun::blueprint::Blueprint {
+/// beside the legend. Where the fluid has an open side (`RunInfo::open_side`) each body has a
+/// second following view, of the λ classes and the normals.
+pub fn blueprint(columns: &[Column], open_side: bool) -> rerun::blueprint::Blueprint {
     use rerun::blueprint::components::PanelState;
     use rerun::blueprint::{
         Blueprint, BlueprintPanel, ContainerLike, Grid, Horizontal, SelectionPanel, Spatial2DView, Tabs,
@@ -686,7 +686,7 @@ pub fn blueprint(columns: &[Column], free_surface: bool) -> rerun::blueprint::Bl
         };
         top.push(follow("vorticity ω_z", "vorticity"));
         shares.push(2.0);
-        if free_surface {
+        if open_side {
             top.push(follow("surface class (λ)", "surface/**"));
             shares.push(2.0);
         }
@@ -742,14 +742,15 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
     let pos = || f.positions.iter().copied();
     let vals = values(frame);
     let wmax = info.vorticity_max;
+    let vort_colour = |w: f32| {
+        let c = diverging(w, wmax);
+        rerun::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3])
+    };
     rec.log(
         "fluid/vorticity",
         &rerun::Points2D::new(pos())
             .with_radii([r])
-            .with_colors(f.vorticity.iter().map(|&w| {
-                let c = diverging(w, wmax);
-                rerun::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3])
-            })),
+            .with_colors(f.vorticity.iter().map(|&w| vort_colour(w))),
     )
     .ok();
     if !lean {
@@ -790,15 +791,11 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
     for b in &frame.bodies {
         // The following view: the fluid round the body and its wake, and the outline again, in
         // their own subtree so that the view fits them (a box that moves with the body).
-        let near = |v: &[f32]| b.near.iter().map(|&k| v[k as usize]).collect::<Vec<f32>>();
         rec.log(
             format!("follow/{}/vorticity", b.name),
             &rerun::Points2D::new(b.near.iter().map(|&k| f.positions[k as usize]))
                 .with_radii([r])
-                .with_colors(near(&f.vorticity).into_iter().map(|w| {
-                    let c = diverging(w, wmax);
-                    rerun::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3])
-                })),
+                .with_colors(b.near.iter().map(|&k| vort_colour(f.vorticity[k as usize]))),
         )
         .ok();
         if info.open_side {
@@ -861,10 +858,15 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
 /// The `/plots` entity of a series column: `body.<name>.<q>` goes to `/plots/bodies/<name>/<q>`,
 /// every other column to `/plots/<column>`.
 pub fn plot_path(column: &str) -> String {
-    match column.strip_prefix("body.").and_then(|r| r.rsplit_once('.')) {
+    match body_column(column) {
         Some((name, q)) => format!("plots/bodies/{name}/{q}"),
         None => format!("plots/{column}"),
     }
+}
+
+/// (body name, quantity) of a body column `body.<name>.<q>`.
+fn body_column(column: &str) -> Option<(&str, &str)> {
+    column.strip_prefix("body.").and_then(|r| r.rsplit_once('.'))
 }
 
 /// Default recording path of a run directory.
