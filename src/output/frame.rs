@@ -32,12 +32,18 @@ pub struct BodyFrame {
     pub outline: Vec<[f32; 2]>,
     /// Ghost particle positions (m).
     pub particles: Vec<[f32; 2]>,
-    /// The fluid round the body and its near wake (indices into the frame's fluid arrays): the
-    /// outline's bounding box, stretched one body length downstream and widened by
-    /// `FOLLOW_MARGIN` L each way, for the view that follows the body.
-    pub near: Vec<u32>,
-    /// That box: [lower-left, upper-right] (m).
+    /// The box round the body and its near wake, [lower-left, upper-right] (m): the outline's
+    /// bounding box, stretched `FOLLOW_WAKE` L downstream and widened by `FOLLOW_MARGIN` L each
+    /// way. The view that follows the body shows the fluid inside it (`BodyFrame::follows`).
     pub follow_box: [[f32; 2]; 2],
+}
+
+impl BodyFrame {
+    /// Whether a point lies in the following view's box.
+    pub fn follows(&self, p: &[f32; 2]) -> bool {
+        let [lo, hi] = self.follow_box;
+        p[0] >= lo[0] && p[0] <= hi[0] && p[1] >= lo[1] && p[1] <= hi[1]
+    }
 }
 
 /// Margin of the following view's box round the body and its near wake (× body length).
@@ -198,22 +204,11 @@ pub fn capture(s: &Solver, row: Vec<f64>, log: Vec<String>) -> Frame {
             }
             let m = crate::V2::repeat(FOLLOW_MARGIN * b.length);
             let (lo, hi) = (lo - m, hi + m);
-            let near = f
-                .positions
-                .iter()
-                .enumerate()
-                .filter(|(_, p)| {
-                    let (x, y) = (p[0] as f64, p[1] as f64);
-                    x >= lo.x && x <= hi.x && y >= lo.y && y <= hi.y
-                })
-                .map(|(k, _)| k as u32)
-                .collect();
             let follow_box = [[lo.x as f32, lo.y as f32], [hi.x as f32, hi.y as f32]];
             BodyFrame {
                 name: b.name.clone(),
                 outline: outline.into_iter().map(p32).collect(),
                 particles: b.range().map(|i| p32(s.parts.x[i])).collect(),
-                near,
                 follow_box,
             }
         })

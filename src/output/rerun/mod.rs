@@ -791,25 +791,24 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
     for b in &frame.bodies {
         // The following view: the fluid round the body and its wake, and the outline again, in
         // their own subtree so that the view fits them (a box that moves with the body).
+        let near: Vec<usize> = (0..f.positions.len()).filter(|&k| b.follows(&f.positions[k])).collect();
         rec.log(
             format!("follow/{}/vorticity", b.name),
-            &rerun::Points2D::new(b.near.iter().map(|&k| f.positions[k as usize]))
+            &rerun::Points2D::new(near.iter().map(|&k| f.positions[k]))
                 .with_radii([r])
-                .with_colors(b.near.iter().map(|&k| vort_colour(f.vorticity[k as usize]))),
+                .with_colors(near.iter().map(|&k| vort_colour(f.vorticity[k]))),
         )
         .ok();
         if info.open_side {
             rec.log(
                 format!("follow/{}/surface", b.name),
-                &rerun::Points2D::new(b.near.iter().map(|&k| f.positions[k as usize]))
+                &rerun::Points2D::new(near.iter().map(|&k| f.positions[k]))
                     .with_radii([r])
-                    .with_class_ids(b.near.iter().map(|&k| f.class[k as usize] as u16)),
+                    .with_class_ids(near.iter().map(|&k| f.class[k] as u16)),
             )
             .ok();
             let len = 2.0 * info.dx;
-            let [lo, hi] = b.follow_box;
-            let inside = |o: &[f32; 2]| o[0] >= lo[0] && o[0] <= hi[0] && o[1] >= lo[1] && o[1] <= hi[1];
-            let normals: Vec<_> = f.normals.iter().filter(|(o, _)| inside(o)).collect();
+            let normals: Vec<_> = f.normals.iter().filter(|(o, _)| b.follows(o)).collect();
             rec.log(
                 format!("follow/{}/surface/normals", b.name),
                 &rerun::Arrows2D::from_vectors(normals.iter().map(|(_, n)| [n[0] * len, n[1] * len]))
