@@ -733,7 +733,7 @@ fn values(frame: &Frame) -> rerun::AnyValues {
 }
 
 /// Log one frame. `lean` (the live stream): the per-particle values go with the surface view's
-/// points only, not with all three views' (a third of the bytes, so the viewer keeps up).
+/// points only, not with all three views' (0.85 MB a frame of the default fish, not 1.49).
 fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
     rec.set_time_sequence("step", frame.step as i64);
     rec.set_duration_secs("sim_time", frame.t);
