@@ -778,15 +778,16 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
     )
     .ok();
     rec.log("fluid/surface", &vals).ok();
-    if info.free_surface {
+    // Outward normals drawn 2Δx long from their particles.
+    let arrows = |normals: &[&([f32; 2], [f32; 2])]| {
         let len = 2.0 * info.dx;
-        rec.log(
-            "fluid/surface/normals",
-            &rerun::Arrows2D::from_vectors(f.normals.iter().map(|(_, n)| [n[0] * len, n[1] * len]))
-                .with_origins(f.normals.iter().map(|(o, _)| *o))
-                .with_colors([rerun::Color::from_rgb(30, 30, 30)]),
-        )
-        .ok();
+        rerun::Arrows2D::from_vectors(normals.iter().map(|(_, n)| [n[0] * len, n[1] * len]))
+            .with_origins(normals.iter().map(|(o, _)| *o))
+            .with_colors([rerun::Color::from_rgb(30, 30, 30)])
+    };
+    if info.free_surface {
+        let all: Vec<_> = f.normals.iter().collect();
+        rec.log("fluid/surface/normals", &arrows(&all)).ok();
     }
     for b in &frame.bodies {
         // The following view: the fluid round the body and its wake, and the outline again, in
@@ -807,30 +808,17 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
                     .with_class_ids(near.iter().map(|&k| f.class[k] as u16)),
             )
             .ok();
-            let len = 2.0 * info.dx;
             let normals: Vec<_> = f.normals.iter().filter(|(o, _)| b.follows(o)).collect();
-            rec.log(
-                format!("follow/{}/surface/normals", b.name),
-                &rerun::Arrows2D::from_vectors(normals.iter().map(|(_, n)| [n[0] * len, n[1] * len]))
-                    .with_origins(normals.iter().map(|(o, _)| *o))
-                    .with_colors([rerun::Color::from_rgb(30, 30, 30)]),
-            )
-            .ok();
+            rec.log(format!("follow/{}/surface/normals", b.name), &arrows(&normals))
+                .ok();
         }
-        rec.log(
-            format!("follow/{}/outline", b.name),
-            &rerun::LineStrips2D::new([b.outline.clone()])
-                .with_colors([rerun::Color::from_rgb(20, 20, 20)])
-                .with_radii([r / 2.0]),
-        )
-        .ok();
-        rec.log(
-            format!("bodies/{}/outline", b.name),
-            &rerun::LineStrips2D::new([b.outline.clone()])
-                .with_colors([rerun::Color::from_rgb(20, 20, 20)])
-                .with_radii([r / 2.0]),
-        )
-        .ok();
+        // The outline, in the body's subtree and again in the following view's.
+        let outline = rerun::LineStrips2D::new([b.outline.clone()])
+            .with_colors([rerun::Color::from_rgb(20, 20, 20)])
+            .with_radii([r / 2.0]);
+        for root in ["follow", "bodies"] {
+            rec.log(format!("{root}/{}/outline", b.name), &outline).ok();
+        }
         rec.log(
             format!("bodies/{}/particles", b.name),
             &rerun::Points2D::new(b.particles.iter().copied())
