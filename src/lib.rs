@@ -21,6 +21,7 @@ pub mod math;
 pub mod output;
 pub mod pairs;
 pub mod particles;
+pub mod refine;
 pub mod run;
 pub mod scheme;
 pub mod setup;

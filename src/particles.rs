@@ -26,6 +26,22 @@ pub enum SurfaceClass {
     FreeSurface = 2,
 }
 
+/// A fluid particle's part in adaptive particle refinement (`refine`; docs/model.md,
+/// "Refinement"). Without refinement every particle is active and `Particles::role` is empty.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum Role {
+    /// Integrated by its level's equations.
+    #[default]
+    Active = 0,
+    /// A coarse particle under a finer level: its ρ and u are interpolated from the finer
+    /// level, it moves with that u and is shifted with its own level.
+    Shadow = 1,
+    /// A fine particle in the guard band outside its level's box: ρ and u interpolated from the
+    /// coarser level, moved with that u, never shifted.
+    Band = 2,
+}
+
 /// All particles of a run.
 #[derive(Clone, Debug, Default)]
 pub struct Particles {
@@ -59,8 +75,11 @@ pub struct Particles {
     pub class: Vec<SurfaceClass>,
     /// Outward unit normal n = −∇λ/|∇λ| (zero where undefined).
     pub normal: Vec<V2>,
-    /// Renormalised density gradient ⟨∇ρ⟩^L (kg/m⁴).
+    /// Renormalised density gradient ⟨∇ρ⟩^L (kg/m⁴); for a passive particle, the interpolated
+    /// gradient.
     pub grad_rho: Vec<V2>,
+    /// Role of each fluid particle under refinement; empty when the run has none (all active).
+    pub role: Vec<Role>,
 }
 
 impl Particles {
@@ -116,5 +135,14 @@ impl Particles {
         apply(&mut self.class, perm);
         apply(&mut self.normal, perm);
         apply(&mut self.grad_rho, perm);
+        if !self.role.is_empty() {
+            apply(&mut self.role, perm);
+        }
+    }
+
+    /// Whether fluid particle i is passive (its values come from another level).
+    #[inline]
+    pub fn passive(&self, i: usize) -> bool {
+        !self.role.is_empty() && self.role[i] != Role::Active
     }
 }

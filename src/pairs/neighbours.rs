@@ -153,6 +153,22 @@ impl Grid {
         c
     }
 
+    /// `f(j, x_j − p)` for every binned particle j within `radius` of the point `p` (minimum
+    /// image along periodic axes); `radius` at most the grid's search radius. A gather at points
+    /// that are not particles of the grid (refinement's interpolation between levels).
+    pub fn for_each_within(&self, p: V2, radius: f64, domain: &Domain, mut f: impl FnMut(usize, V2)) {
+        let img = domain.images();
+        let r2 = radius * radius;
+        self.for_each_run(self.cell_coords(p), |items, xs| {
+            for (&j, &xj) in items.iter().zip(xs) {
+                let d = img.apply(xj - p);
+                if d.norm_squared() < r2 {
+                    f(j as usize, d);
+                }
+            }
+        });
+    }
+
     /// Linear cell index (row-major in y, then x).
     #[inline]
     pub fn cell_index(&self, p: V2) -> usize {
@@ -369,6 +385,12 @@ impl NeighbourList {
         x.par_iter()
             .zip(self.x_build.par_iter())
             .any(|(a, b)| img.apply(a - b).norm_squared() > lim2)
+    }
+
+    /// Mark the lists stale, so that the next `stale` check rebuilds them (the particle set
+    /// changed).
+    pub fn invalidate(&mut self) {
+        self.x_build.clear();
     }
 
     /// The positions the lists were built at (m): with the same particle order they rebuild the

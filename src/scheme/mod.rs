@@ -12,7 +12,7 @@ use crate::kernel::WendlandC2;
 use crate::pairs::block::{self};
 use crate::pairs::neighbours::NeighbourList;
 use crate::pairs::PairCtx;
-use crate::particles::{Kind, Particles, SurfaceClass};
+use crate::particles::{Kind, Particles, Role, SurfaceClass};
 use crate::terms::continuity::Diffusion;
 use crate::terms::eos::LinearEos;
 use crate::terms::momentum::K_VISCOUS;
@@ -146,16 +146,17 @@ pub(crate) struct Work {
     bodies: coupling::BodyStages,
 }
 
-/// The integrator's copies of the fluid state: at the start of the step (`x0`, `u0`, `r0`) and
-/// the running Runge–Kutta sums (`acc_*`).
+/// The integrator's copies of the fluid state: at the start of the step (`x0`, `u0`, `r0`, at
+/// time `t0`) and the running Runge–Kutta sums (`acc_*`).
 #[derive(Clone, Default)]
-pub(crate) struct StageCopies {
+pub struct StageCopies {
     pub(crate) x0: Vec<V2>,
     pub(crate) u0: Vec<V2>,
     pub(crate) r0: Vec<f64>,
     pub(crate) acc_x: Vec<V2>,
     pub(crate) acc_u: Vec<V2>,
     pub(crate) acc_r: Vec<f64>,
+    pub(crate) t0: f64,
 }
 
 impl Solver {
@@ -196,6 +197,22 @@ impl Solver {
         // Classes (and λ, normals) of the initial state: the pressure term needs them.
         s.surface(None);
         s
+    }
+
+    /// Replace the particles (refinement creates and deletes them): the work arrays follow the
+    /// new counts and the neighbour lists are rebuilt before they are next used.
+    pub fn set_particles(&mut self, parts: Particles) {
+        let (n, nf) = (parts.len(), parts.n_fluid);
+        self.parts = parts;
+        self.vol.resize(n, 0.0);
+        self.drho.resize(nf, 0.0);
+        self.du.resize(nf, V2::zeros());
+        self.shift.resize(nf, V2::zeros());
+        self.grad_u.resize(nf, M2::zeros());
+        self.nl.invalidate();
+        if !self.bodies.is_empty() {
+            self.update_cut_mask();
+        }
     }
 
     /// Whether the stage needs B, L and λ.
@@ -346,7 +363,15 @@ impl Solver {
                 nf,
             },
         );
+        let refined = !self.parts.role.is_empty();
         for (i, &(l, lam, g)) in out.iter().enumerate() {
+            if refined && self.parts.passive(i) {
+                // A passive particle's support may be cut by its level's edge: it takes no part
+                // in the surface classes and keeps its interpolated ⟨∇ρ⟩ (`refine`).
+                self.parts.l[i] = M2::identity();
+                self.parts.lambda[i] = 1.0;
+                continue;
+            }
             self.parts.l[i] = l;
             self.parts.lambda[i] = lam;
             if gradient {
@@ -400,6 +425,12 @@ impl Solver {
                     dr -= s * (self.parts.rho[i] - rho_mean);
                     du -= self.parts.u[i] * s;
                 }
+            }
+            if self.parts.passive(i) {
+                // Passive particles are not integrated: their values come from another level.
+                self.drho[i] = 0.0;
+                self.du[i] = V2::zeros();
+                continue;
             }
             self.drho[i] = dr;
             self.du[i] = du;
@@ -481,6 +512,25 @@ impl Solver {
                     self.shift[i] = dr;
                     self.grad_u[i] = gu;
                 }
+                if !self.parts.role.is_empty() {
+                    for i in 0..nf {
+                        match self.parts.role[i] {
+                            Role::Active => {}
+                            // A shadow particle has its whole coarse support: the full shift.
+                            Role::Shadow => {
+                                self.parts.l[i] = M2::identity();
+                                self.parts.lambda[i] = 1.0;
+                            }
+                            // A band particle's support is cut by the level's edge: no shift.
+                            Role::Band => {
+                                self.parts.l[i] = M2::identity();
+                                self.parts.lambda[i] = 1.0;
+                                self.shift[i] = V2::zeros();
+                                self.grad_u[i] = M2::zeros();
+                            }
+                        }
+                    }
+                }
                 self.work.shift = out;
             }
         }
@@ -494,7 +544,13 @@ impl Solver {
             detector: self.params.detector,
         };
         block::par_fill_pass(&self.nl, &mut out, &pass);
+        let refined = !self.parts.role.is_empty();
         for (i, &(n, class)) in out.iter().enumerate() {
+            if refined && self.parts.passive(i) {
+                self.parts.normal[i] = V2::zeros();
+                self.parts.class[i] = SurfaceClass::Interior;
+                continue;
+            }
             self.parts.normal[i] = n;
             self.parts.class[i] = class;
         }

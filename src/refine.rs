@@ -1,0 +1,628 @@
+//! Adaptive particle refinement: overset levels coupled by passive particles (docs/model.md,
+//! "Refinement", eqs. 27–29), after Barcarolo et al. 2014 and Chiron et al. 2018 as used with
+//! δ+-SPH by Sun et al. 2018 (CPC 224).
+//!
+//! Level 0 covers the whole domain at the case's Δx; level k ≥ 1 has Δx_k = Δx_0/2^k and the
+//! same h/Δx, inside a fixed box B_k (`Zone`). Every level is a complete `Solver`: its sums run
+//! over its own particles only, so every δ+ term keeps its uniform-h form. The levels meet
+//! through passive particles (`Role`), whose ρ and u are interpolated from the other level by
+//! first-order moving least squares (eq. 27):
+//! - level k's band: its particles outside B_k but within the band (B_k grown by
+//!   2h_k + Δx_k), filled from level k−1's active particles;
+//! - level k−1's shadow: its particles inside B_k shrunk by the overlap o = `overlap`·2h_{k−1},
+//!   filled from level k's active particles.
+//!
+//! With o ≥ 2h_{k−1} every passive particle's stencil holds only active particles of the other
+//! level. All levels take one Δt, the smallest stable one (the finest level's). After each step
+//! particles change role with their position: fine particles leaving the band are deleted,
+//! coarse ones leaving the shadow are active again with the values they carry (derefinement),
+//! and coarse particles entering a band give it four children each (eq. 29).
+
+use crate::case::Case;
+use crate::domain::Domain;
+use crate::integrator::{self, BlowUp};
+use crate::kernel::WendlandC2;
+use crate::pairs::neighbours::Grid;
+use crate::particles::{Kind, Particles, Role};
+use crate::scheme::{Solver, StageCopies};
+use crate::timestep::DtLimit;
+use crate::V2;
+use nalgebra::{Matrix3, Vector3};
+use rayon::prelude::*;
+
+/// An axis-aligned box (m).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Zone {
+    pub lo: V2,
+    pub hi: V2,
+}
+
+impl Zone {
+    /// Whether `x` lies inside (boundary included).
+    #[inline]
+    pub fn contains(&self, x: V2) -> bool {
+        x.x >= self.lo.x && x.x <= self.hi.x && x.y >= self.lo.y && x.y <= self.hi.y
+    }
+
+    /// The box grown by `d` on every side (shrunk for d < 0).
+    pub fn grown(&self, d: f64) -> Zone {
+        Zone {
+            lo: self.lo - V2::new(d, d),
+            hi: self.hi + V2::new(d, d),
+        }
+    }
+
+    /// Whether the box is non-empty.
+    pub fn is_proper(&self) -> bool {
+        self.lo.x < self.hi.x && self.lo.y < self.hi.y
+    }
+}
+
+/// The refinement of a case: one box per level beyond the first, coarse to fine.
+#[derive(Clone, Debug)]
+pub struct Refinement {
+    /// B_k of level k = 1, 2, … (m), each inside the one before.
+    pub boxes: Vec<Zone>,
+    /// The overlap o of each level pair over 2h of the coarser level (–), default 1: the coarse
+    /// shadow is B_k shrunk by o.
+    pub overlap: f64,
+    /// The gap below which no child is made next to an existing fine particle, over the fine
+    /// Δx (–), default 0.5: a guard against doubles where a parent crosses the band's edge back
+    /// and forth.
+    pub gap: f64,
+}
+
+/// Counts of what the refinement did (cumulative).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RefineStats {
+    /// Fine particles created in the bands.
+    pub created: u64,
+    /// Fine particles deleted beyond the bands.
+    pub deleted: u64,
+    /// Children not made because a fine particle already sat within the gap of their site.
+    pub suppressed: u64,
+    /// Passive particles filled by Shepard's zeroth-order sum because the MLS matrix was
+    /// ill-conditioned.
+    pub shepard: u64,
+    /// Passive particles with too little of the other level in reach (Σ V W < 0.05), which kept
+    /// their values.
+    pub orphaned: u64,
+}
+
+/// One level of the hierarchy.
+pub struct Level {
+    pub solver: Solver,
+    /// B_k (level k ≥ 1); None for level 0.
+    pub zone: Option<Zone>,
+    /// The band's outer edge: B_k grown by 2h_k + Δx_k.
+    band: Option<Zone>,
+    /// The shadow: B_{k+1} shrunk by the overlap, where this level is passive; None on the
+    /// finest level.
+    shadow: Option<Zone>,
+    next_id: u32,
+    /// Per parent id, whether that parent lay inside this level's band after the last step.
+    parents_inside: Vec<bool>,
+}
+
+/// The levels of a refined run.
+pub struct Hierarchy {
+    pub levels: Vec<Level>,
+    pub gap: f64,
+    pub stats: RefineStats,
+}
+
+/// Σ V W below which a passive particle is orphaned (eq. 27).
+pub const ORPHAN_SUM: f64 = 0.05;
+/// Condition number (1-norm estimate) of the MLS matrix above which Shepard's sum is used.
+pub const MLS_CONDITION: f64 = 1.0e3;
+
+/// Interpolated ρ, u and ∇ρ at a point (eq. 27), and how they were had.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Interpolated {
+    pub rho: f64,
+    pub u: V2,
+    pub grad_rho: V2,
+    pub how: Fill,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fill {
+    Mls,
+    Shepard,
+    Orphan,
+}
+
+/// First-order moving-least-squares interpolation of ρ and u at `x` from the particles
+/// `sources` of one level (eq. 27): with d_j = (x_j − x)/h and C_j = (1, d_j), A = Σ V_j W_j
+/// C_j C_jᵀ and A a = Σ V_j W_j f_j C_j; f(x) = a_0, ∇f = (a_1, a_2)/h. Reproduces linear fields
+/// exactly, also from a one-sided stencil. Shepard's Σ V W f/Σ V W where A is ill-conditioned.
+pub fn interpolate(kernel: &WendlandC2, sources: impl Iterator<Item = (V2, f64, f64, V2)>) -> Option<Interpolated> {
+    let h = kernel.h;
+    let mut a = Matrix3::<f64>::zeros();
+    let mut b = [Vector3::<f64>::zeros(); 3];
+    for (d, vol, rho, u) in sources {
+        let w = vol * kernel.w(d.norm());
+        if w == 0.0 {
+            continue;
+        }
+        let c = Vector3::new(1.0, d.x / h, d.y / h);
+        a += (c * c.transpose()) * w;
+        for (bk, f) in b.iter_mut().zip([rho, u.x, u.y]) {
+            *bk += c * (w * f);
+        }
+    }
+    let s = a[(0, 0)];
+    if s.is_nan() || s < ORPHAN_SUM {
+        return None;
+    }
+    let mls = a.try_inverse().filter(|inv| {
+        let norm1 = |m: &Matrix3<f64>| (0..3).map(|c| m.column(c).abs().sum()).fold(0.0, f64::max);
+        norm1(&a) * norm1(inv) < MLS_CONDITION
+    });
+    Some(match mls {
+        Some(inv) => {
+            let r = inv * b[0];
+            Interpolated {
+                rho: r[0],
+                u: V2::new((inv * b[1])[0], (inv * b[2])[0]),
+                grad_rho: V2::new(r[1], r[2]) / h,
+                how: Fill::Mls,
+            }
+        }
+        None => Interpolated {
+            rho: b[0][0] / s,
+            u: V2::new(b[1][0], b[2][0]) / s,
+            grad_rho: V2::zeros(),
+            how: Fill::Shepard,
+        },
+    })
+}
+
+/// A cell grid of one level's fluid, for gathers at another level's points.
+struct Gather<'a> {
+    grid: Grid,
+    kernel: WendlandC2,
+    s: &'a Solver,
+}
+
+/// The interpolation kernel's h over the source level's h (–): h_g = Δx of the source level,
+/// support 2Δx (about 12 particles). Interpolating with a kernel smooths a field by about
+/// ½ σ² |∇²f| (σ² the kernel's second moment, ∝ h_g²); with the level's own h (support 4Δx)
+/// that was 1.4 % of U in the band on Taylor–Green at kh = 0.25, three times the coarse level's
+/// own error there; h_g = h/2 brings it down to the coarse error (docs/validation/refinement.md).
+pub const GATHER_H: f64 = 0.5;
+
+impl<'a> Gather<'a> {
+    fn new(s: &'a Solver) -> Self {
+        let nf = s.parts.n_fluid;
+        let kernel = WendlandC2::new(GATHER_H * s.params.h);
+        Gather {
+            grid: Grid::with_reach(&s.parts.x[..nf], &s.domain, kernel.support(), 2),
+            kernel,
+            s,
+        }
+    }
+
+    /// Eq. 27 at `x` from this level's active fluid.
+    fn at(&self, x: V2) -> Option<Interpolated> {
+        let s = self.s;
+        let p = &s.parts;
+        let mut near: Vec<(V2, f64, f64, V2)> = Vec::with_capacity(64);
+        self.grid.for_each_within(x, self.kernel.support(), &s.domain, |j, d| {
+            if !p.passive(j) {
+                near.push((d, p.m[j] / p.rho[j], p.rho[j], p.u[j]));
+            }
+        });
+        interpolate(&self.kernel, near.into_iter())
+    }
+}
+
+/// Check a refinement against its case: boxes proper, nested with room for the bands and the
+/// overlap, clear of walls and the absorbing layer, inside the domain (not across a periodic
+/// side). The error names the field, the value and what is allowed.
+pub fn check(case: &Case, r: &Refinement) -> Result<(), String> {
+    if !(r.overlap >= 1.0 && r.overlap <= 10.0) {
+        return Err(format!(
+            "refinement.overlap = {}: must be in [1, 10] (× 2h of the coarser level), so that every passive particle sees only active ones",
+            r.overlap
+        ));
+    }
+    if !(r.gap > 0.0 && r.gap < 1.0) {
+        return Err(format!("refinement.gap = {}: must be in (0, 1) (× the fine Δx)", r.gap));
+    }
+    if r.boxes.is_empty() {
+        return Err("refinement.boxes is empty: give at least one box".into());
+    }
+    if r.boxes.len() > 4 {
+        return Err(format!(
+            "refinement.boxes has {} boxes: at most 4 levels of refinement",
+            r.boxes.len()
+        ));
+    }
+    let d = &case.domain;
+    let hr = case.discretisation.h_over_dx;
+    let dx0 = case.discretisation.dx;
+    let layer = d.absorbing_layer;
+    for (k, z) in r.boxes.iter().enumerate() {
+        let name = format!("refinement.boxes[{k}]");
+        if !z.is_proper() {
+            return Err(format!(
+                "{name} = [[{}, {}], [{}, {}]] m: the lower corner must be below and left of the upper",
+                z.lo.x, z.lo.y, z.hi.x, z.hi.y
+            ));
+        }
+        let dx_f = dx0 / f64::powi(2.0, k as i32 + 1);
+        let dx_c = 2.0 * dx_f;
+        // The band and the margin fine particles travel beyond it before they are deleted.
+        let band = 2.0 * hr * dx_f + 3.0 * dx_f;
+        let clear = 2.0 * hr * dx_c;
+        // The band plus the coarse support stay inside the domain, off walls and the layer.
+        let need = z.grown(band + clear + layer);
+        for a in 0..2 {
+            if need.lo[a] < d.min[a] || need.hi[a] > d.max[a] {
+                return Err(format!(
+                    "{name} = [[{}, {}], [{}, {}]] m: with its band ({band:.4e} m), the coarse support ({clear:.4e} m) and the absorbing layer ({layer:.4e} m) it reaches outside the domain [[{}, {}], [{}, {}]] m; keep it that far inside",
+                    z.lo.x, z.lo.y, z.hi.x, z.hi.y, d.min[0], d.min[1], d.max[0], d.max[1]
+                ));
+            }
+        }
+        let inner = z.grown(-r.overlap * clear);
+        if !inner.is_proper() {
+            return Err(format!(
+                "{name} = [[{}, {}], [{}, {}]] m is narrower than twice the overlap ({:.4e} m): no coarse particle would be passive under it",
+                z.lo.x, z.lo.y, z.hi.x, z.hi.y,
+                r.overlap * clear
+            ));
+        }
+        if k > 0 {
+            // The child's band must see only the parent's active particles: it lies inside the
+            // parent's box shrunk by the parent's overlap... and beyond its band.
+            let parent = r.boxes[k - 1];
+            let room = parent.grown(-(band + r.overlap * clear));
+            if !(room.lo.x <= z.lo.x && room.lo.y <= z.lo.y && room.hi.x >= z.hi.x && room.hi.y >= z.hi.y) {
+                return Err(format!(
+                    "{name} = [[{}, {}], [{}, {}]] m must lie inside refinement.boxes[{}] by at least its band and the overlap ({:.4e} m)",
+                    z.lo.x, z.lo.y, z.hi.x, z.hi.y,
+                    k - 1,
+                    band + r.overlap * clear
+                ));
+            }
+        }
+    }
+    if !case.bodies.is_empty() {
+        return Err("refinement with bodies is not built yet: a [[bodies]] case takes no refinement boxes".into());
+    }
+    Ok(())
+}
+
+impl Hierarchy {
+    /// The levels of `case` refined by `r` (checked by `check`): level 0 is the case's solver,
+    /// level k its lattice at Δx/2^k kept in B_k and its band, with the case's initial state.
+    pub fn new(case: &Case, r: &Refinement) -> Result<Hierarchy, String> {
+        check(case, r)?;
+        let mut levels = Vec::with_capacity(r.boxes.len() + 1);
+        let hr = case.discretisation.h_over_dx;
+        for k in 0..=r.boxes.len() {
+            let mut c = case.clone();
+            c.discretisation.dx = case.discretisation.dx / f64::powi(2.0, k as i32);
+            let dx = c.discretisation.dx;
+            let zone = (k > 0).then(|| r.boxes[k - 1]);
+            let band = zone.map(|z| z.grown(2.0 * hr * dx + dx));
+            let shadow = r.boxes.get(k).map(|z| z.grown(-r.overlap * 2.0 * hr * dx));
+            let solver = if k == 0 {
+                crate::setup::build(&c)
+            } else {
+                // The fine lattice's particles whose parent (the nearest particle of level k−1,
+                // whose children sit on this lattice) lies in the band: the children the
+                // creation rule would have made, with the case's initial state at their sites.
+                let (all, _) = crate::setup::particles_and_bodies(&c);
+                let b = band.unwrap();
+                let ps: &Solver = levels.last().map(|l: &Level| &l.solver).unwrap();
+                let pn = ps.parts.n_fluid;
+                let reach = 2.0 * dx;
+                let grid = Grid::with_reach(&ps.parts.x[..pn], &ps.domain, reach, 1);
+                let parent_inside = |x: V2| {
+                    let mut best = (f64::INFINITY, false);
+                    grid.for_each_within(x, reach, &ps.domain, |j, d| {
+                        if d.norm_squared() < best.0 {
+                            best = (d.norm_squared(), b.grown(dx).contains(ps.parts.x[j]));
+                        }
+                    });
+                    best.1
+                };
+                let mut parts = Particles::default();
+                for i in 0..all.n_fluid {
+                    if b.grown(4.0 * dx).contains(all.x[i]) && parent_inside(all.x[i]) {
+                        parts.push(Kind::Fluid, all.x[i], all.u[i], all.rho[i], all.p[i], all.m[i]);
+                        let n = parts.len() - 1;
+                        parts.id[n] = all.id[i];
+                    }
+                }
+                Solver::new(crate::setup::params(&c), crate::setup::domain(&c), parts)
+            };
+            let next_id = solver.parts.id.iter().copied().max().map_or(0, |m| m + 1);
+            levels.push(Level {
+                solver,
+                zone,
+                band,
+                shadow,
+                next_id,
+                parents_inside: Vec::new(),
+            });
+        }
+        let mut h = Hierarchy {
+            levels,
+            gap: r.gap,
+            stats: RefineStats::default(),
+        };
+        for k in 1..h.levels.len() {
+            let band = h.levels[k].band.unwrap();
+            let p = &h.levels[k - 1].solver.parts;
+            let mut inside = vec![false; h.levels[k - 1].next_id as usize];
+            for i in 0..p.n_fluid {
+                // Inside from the start as `create` counts it, as the fill took them.
+                inside[p.id[i] as usize] = band.grown(0.5 * h.levels[k - 1].solver.params.dx).contains(p.x[i]);
+            }
+            h.levels[k].parents_inside = inside;
+        }
+        for l in &mut h.levels {
+            let roles = (0..l.solver.parts.n_fluid)
+                .map(|i| l.role(l.solver.parts.x[i]))
+                .collect();
+            l.solver.parts.role = roles;
+        }
+        h.couple();
+        for l in &mut h.levels {
+            l.solver.surface(None);
+        }
+        Ok(h)
+    }
+
+    /// Simulated time (s).
+    pub fn t(&self) -> f64 {
+        self.levels[0].solver.t
+    }
+
+    /// Fill every passive particle from the other level's active ones (eq. 27): each level's
+    /// band from its parent, each level's shadow from its child. Sources are never passive, so
+    /// the order does not matter.
+    pub fn couple(&mut self) {
+        let n = self.levels.len();
+        let mut fills: Vec<Vec<(usize, Option<Interpolated>)>> = Vec::with_capacity(n);
+        {
+            let gathers: Vec<Gather> = self.levels.iter().map(|l| Gather::new(&l.solver)).collect();
+            for (k, l) in self.levels.iter().enumerate() {
+                let p = &l.solver.parts;
+                let fill: Vec<(usize, Option<Interpolated>)> = (0..p.n_fluid)
+                    .into_par_iter()
+                    .filter_map(|i| match p.role[i] {
+                        Role::Active => None,
+                        Role::Band => Some((i, gathers[k - 1].at(p.x[i]))),
+                        Role::Shadow => Some((i, gathers[k + 1].at(p.x[i]))),
+                    })
+                    .collect();
+                fills.push(fill);
+            }
+        }
+        for (l, fill) in self.levels.iter_mut().zip(fills) {
+            let p = &mut l.solver.parts;
+            for (i, v) in fill {
+                match v {
+                    Some(v) => {
+                        p.rho[i] = v.rho;
+                        p.u[i] = v.u;
+                        p.grad_rho[i] = v.grad_rho;
+                        if v.how == Fill::Shepard {
+                            self.stats.shepard += 1;
+                        }
+                    }
+                    None => self.stats.orphaned += 1,
+                }
+            }
+        }
+    }
+
+    /// Advance every level by one common time step (the smallest stable one), never past
+    /// `t_stop`; passive particles are refilled before every stage and before shifting; roles,
+    /// deletions and creations follow the step.
+    pub fn step(&mut self, t_stop: f64) -> Result<(), BlowUp> {
+        for l in &mut self.levels {
+            l.solver.ensure_sorted_neighbours();
+        }
+        self.couple();
+        let (a, b) = integrator::weights(&self.levels[0].solver);
+        let mut sts: Vec<StageCopies> = self
+            .levels
+            .iter_mut()
+            .map(|l| integrator::begin(&mut l.solver))
+            .collect();
+        let mut dt = (f64::INFINITY, DtLimit::Acoustic);
+        for l in &mut self.levels {
+            let (a_max, i) = l.solver.evaluate();
+            let d = integrator::stable_step(&l.solver, a_max, i)?;
+            if d.0 < dt.0 {
+                dt = d;
+            }
+        }
+        let mut step_dt = 0.0;
+        for l in &mut self.levels {
+            step_dt = integrator::land_on(&mut l.solver, dt.0, dt.1, t_stop);
+        }
+        let dt = step_dt;
+        for k in 0..a.len() {
+            if k > 0 {
+                for (l, st) in self.levels.iter_mut().zip(&sts) {
+                    integrator::stage_state(&mut l.solver, st, a[k] * dt);
+                }
+                self.couple();
+                for l in &mut self.levels {
+                    l.solver.evaluate();
+                }
+            }
+            for (l, st) in self.levels.iter_mut().zip(sts.iter_mut()) {
+                integrator::accumulate(&mut l.solver, st, b[k] * dt, b[k]);
+            }
+        }
+        for (l, st) in self.levels.iter_mut().zip(sts.drain(..)) {
+            integrator::finish(&mut l.solver, st, dt)?;
+        }
+        self.couple();
+        for l in &mut self.levels {
+            let nf = l.solver.parts.n_fluid;
+            let u_max = integrator::max_speed(&l.solver.parts.u[..nf]);
+            l.solver.apply_shifting(u_max);
+            integrator::check_finite(&l.solver)?;
+        }
+        self.adapt();
+        Ok(())
+    }
+
+    /// Roles from the new positions; fine particles beyond their band deleted; the band's empty
+    /// child sites filled (eq. 29).
+    fn adapt(&mut self) {
+        for k in 0..self.levels.len() {
+            // Roles, and deletion beyond the band (the order of the rest kept).
+            let l = &mut self.levels[k];
+            let nf = l.solver.parts.n_fluid;
+            let roles: Vec<Option<Role>> = (0..nf).map(|i| l.role_or_delete(l.solver.parts.x[i])).collect();
+            let dead = roles.iter().filter(|r| r.is_none()).count();
+            if k == 0 || dead == 0 {
+                l.solver.parts.role = roles.into_iter().map(|r| r.unwrap_or(Role::Active)).collect();
+            } else {
+                let old = std::mem::take(&mut l.solver.parts);
+                let mut parts = Particles::default();
+                for (i, r) in roles.into_iter().enumerate() {
+                    if let Some(r) = r {
+                        copy_fluid(&old, i, &mut parts);
+                        parts.role.push(r);
+                    }
+                }
+                l.solver.set_particles(parts);
+                self.stats.deleted += dead as u64;
+            }
+            if k > 0 {
+                self.create(k);
+            }
+        }
+    }
+
+    /// Refine the parents entering level k's band (eq. 29): a level k−1 particle p that was
+    /// outside the parents' edge (the band's grown by Δx_p/2) and is inside it now gives its four
+    /// children x_p + (±Δx_p/4, ±Δx_p/4), each of mass m_p/4 with ρ and u interpolated from
+    /// level k−1, except where a level k particle already lies within `gap`·Δx_k. The fine mass
+    /// made is the coarse mass that crossed the edge; fine particles leave the level when they
+    /// pass the edge plus Δx_p (`Level::role_or_delete`), so in a steady stream both fluxes
+    /// match. Parents are taken in their particle order.
+    fn create(&mut self, k: usize) {
+        let (head, tail) = self.levels.split_at_mut(k);
+        let (parent, l) = (&head[k - 1], &mut tail[0]);
+        let band = l.band.unwrap();
+        let dx = l.solver.params.dx;
+        let gap = self.gap * dx;
+        let dom = l.solver.domain;
+        let ps = &parent.solver;
+        let q = 0.25 * ps.params.dx;
+        let mut sites: Vec<(V2, f64)> = Vec::new();
+        for i in 0..ps.parts.n_fluid {
+            let id = ps.parts.id[i] as usize;
+            if id >= l.parents_inside.len() {
+                l.parents_inside.resize(id + 1, false);
+            }
+            // The parents' edge lies Δx_p/2 beyond the band's, so that their children (within
+            // 0.36 Δx_p of them) are in the level; a parent jittering on it (shifting in still
+            // water) re-enters next to its own children, which the gap keeps from doubling.
+            let inside = band.grown(2.0 * q).contains(ps.parts.x[i]);
+            let entered = inside && !l.parents_inside[id];
+            l.parents_inside[id] = inside;
+            if entered {
+                for off in [V2::new(-q, -q), V2::new(q, -q), V2::new(-q, q), V2::new(q, q)] {
+                    sites.push((dom.wrap(ps.parts.x[i] + off), 0.25 * ps.parts.m[i]));
+                }
+            }
+        }
+        if sites.is_empty() {
+            return;
+        }
+        let nf = l.solver.parts.n_fluid;
+        let grid = Grid::with_reach(&l.solver.parts.x[..nf], &dom, gap, 1);
+        let mut new: Vec<(V2, f64)> = Vec::new();
+        for (s, m) in sites {
+            let mut free = true;
+            grid.for_each_within(s, gap, &dom, |_, _| free = false);
+            if free {
+                new.push((s, m));
+            } else {
+                self.stats.suppressed += 1;
+            }
+        }
+        if new.is_empty() {
+            return;
+        }
+        let g = Gather::new(ps);
+        let values: Vec<Option<Interpolated>> = new.par_iter().map(|&(s, _)| g.at(s)).collect();
+        let eos = l.solver.params.eos;
+        let mut parts = std::mem::take(&mut l.solver.parts);
+        for ((s, m), v) in new.into_iter().zip(values) {
+            let Some(v) = v else {
+                self.stats.orphaned += 1;
+                continue;
+            };
+            parts.push(Kind::Fluid, s, v.u, v.rho, eos.pressure(v.rho), m);
+            let n = parts.len() - 1;
+            parts.id[n] = l.next_id;
+            parts.grad_rho[n] = v.grad_rho;
+            parts.role.push(Role::Band);
+            l.next_id += 1;
+            self.stats.created += 1;
+        }
+        l.solver.set_particles(parts);
+    }
+
+    /// Total mass of each level's fluid (kg per metre of span).
+    pub fn masses(&self) -> Vec<f64> {
+        self.levels
+            .iter()
+            .map(|l| l.solver.parts.m[..l.solver.parts.n_fluid].iter().sum())
+            .collect()
+    }
+}
+
+impl Level {
+    /// The role of a particle of this level at `x` (eq. 28); None: beyond the band's edge plus
+    /// the parent's Δx, to be deleted.
+    fn role_or_delete(&self, x: V2) -> Option<Role> {
+        if let (Some(z), Some(b)) = (self.zone, self.band) {
+            if !b.grown(2.0 * self.solver.params.dx).contains(x) {
+                return None;
+            }
+            if !z.contains(x) {
+                return Some(Role::Band);
+            }
+        }
+        if self.shadow.is_some_and(|s| s.contains(x)) {
+            return Some(Role::Shadow);
+        }
+        Some(Role::Active)
+    }
+
+    fn role(&self, x: V2) -> Role {
+        self.role_or_delete(x).unwrap_or(Role::Band)
+    }
+
+    /// The level's domain (m).
+    pub fn domain(&self) -> Domain {
+        self.solver.domain
+    }
+}
+
+/// Append fluid particle i of `from` to `to` with its state (not its role).
+fn copy_fluid(from: &Particles, i: usize, to: &mut Particles) {
+    to.push(Kind::Fluid, from.x[i], from.u[i], from.rho[i], from.p[i], from.m[i]);
+    let n = to.len() - 1;
+    to.id[n] = from.id[i];
+    to.lambda[n] = from.lambda[i];
+    to.l[n] = from.l[i];
+    to.class[n] = from.class[i];
+    to.normal[n] = from.normal[i];
+    to.grad_rho[n] = from.grad_rho[i];
+}

@@ -1,0 +1,264 @@
+//! Adaptive particle refinement (issue 24; docs/model.md, "Refinement"): the interpolation
+//! between levels, the bookkeeping of creation and deletion, and the interface's physics on a
+//! still tank and on Taylor–Green.
+
+use deltafish::case::Case;
+use deltafish::kernel::WendlandC2;
+use deltafish::particles::Role;
+use deltafish::refine::{self, Fill, Hierarchy, Refinement, Zone};
+use deltafish::{integrator, setup, V2};
+
+mod common;
+
+fn zone(lo: [f64; 2], hi: [f64; 2]) -> Zone {
+    Zone {
+        lo: V2::new(lo[0], lo[1]),
+        hi: V2::new(hi[0], hi[1]),
+    }
+}
+
+fn refinement(boxes: Vec<Zone>) -> Refinement {
+    Refinement {
+        boxes,
+        overlap: 1.0,
+        gap: 0.5,
+    }
+}
+
+/// Sources of a lattice of spacing dx round the origin, within `keep` of it, with fields f.
+fn lattice_sources(dx: f64, keep: impl Fn(V2) -> bool, f: impl Fn(V2) -> (f64, V2)) -> Vec<(V2, f64, f64, V2)> {
+    let mut v = Vec::new();
+    for i in -6..=6 {
+        for j in -6..=6 {
+            let d = V2::new((i as f64 + 0.3) * dx, (j as f64 - 0.2) * dx);
+            if keep(d) {
+                let (rho, u) = f(d);
+                v.push((d, dx * dx, rho, u));
+            }
+        }
+    }
+    v
+}
+
+#[test]
+fn mls_reproduces_linear_fields_from_full_and_one_sided_stencils() {
+    let dx = 0.01;
+    let k = WendlandC2::new(2.0 * dx);
+    let f = |d: V2| {
+        (
+            1000.0 + 3.0e4 * d.x - 2.0e4 * d.y,
+            V2::new(0.5 - 40.0 * d.y, 0.2 + 25.0 * d.x),
+        )
+    };
+    for (name, keep) in [
+        ("full", Box::new(|_: V2| true) as Box<dyn Fn(V2) -> bool>),
+        ("one-sided", Box::new(|d: V2| d.x > 0.0)),
+        ("corner", Box::new(|d: V2| d.x > 0.0 && d.y > 0.0)),
+    ] {
+        let src = lattice_sources(dx, keep, f);
+        let v = refine::interpolate(&k, src.iter().copied()).unwrap();
+        assert_eq!(v.how, Fill::Mls, "{name}");
+        let (rho, u) = f(V2::zeros());
+        assert!((v.rho - rho).abs() < 1e-9, "{name}: ρ {} against {rho}", v.rho);
+        assert!((v.u - u).norm() < 1e-12, "{name}: u {:?} against {u:?}", v.u);
+        assert!(
+            (v.grad_rho - V2::new(3.0e4, -2.0e4)).norm() < 1e-6,
+            "{name}: ∇ρ {:?}",
+            v.grad_rho
+        );
+        // Shepard's sum is exact only where the stencil is symmetric: one-sided it is off by
+        // about h |∇ρ|, what first-order MLS removes.
+        let (s, w) = src.iter().fold((0.0, 0.0), |(s, w), &(d, vol, r, _)| {
+            let kw = vol * k.w(d.norm());
+            (s + kw * r, w + kw)
+        });
+        if name != "full" {
+            assert!((s / w - rho).abs() > 1.0, "{name}: Shepard {} against {rho}", s / w);
+        }
+    }
+    // Nothing in reach: no value (the particle keeps its own).
+    let far = lattice_sources(dx, |d| d.norm() > 3.9 * dx, f);
+    assert!(refine::interpolate(&k, far.iter().copied()).is_none());
+}
+
+/// The hydrostatic tank at H/Δx = `n` with a submerged refinement box.
+fn tank(n: f64) -> (Case, Refinement) {
+    let case = common::load(
+        "cases/hydrostatic.toml",
+        &[&format!("discretisation.dx={}", 0.5 / n), "time.t_end=2.0"],
+    );
+    (case, refinement(vec![zone([0.16, 0.16], [0.34, 0.33])]))
+}
+
+#[test]
+fn refinement_checks_name_the_field_and_the_limit() {
+    let (case, mut r) = tank(20.0);
+    r.boxes = vec![zone([0.0, 0.12], [0.35, 0.32])];
+    let e = refine::check(&case, &r).unwrap_err();
+    assert!(
+        e.contains("refinement.boxes[0]") && e.contains("outside the domain"),
+        "{e}"
+    );
+    r.boxes = vec![zone([0.2, 0.12], [0.1, 0.32])];
+    assert!(refine::check(&case, &r).unwrap_err().contains("lower corner"));
+    r.boxes = vec![zone([0.15, 0.12], [0.35, 0.32])];
+    r.overlap = 0.5;
+    assert!(refine::check(&case, &r)
+        .unwrap_err()
+        .contains("refinement.overlap = 0.5"));
+    r.overlap = 1.0;
+    r.gap = 1.5;
+    assert!(refine::check(&case, &r).unwrap_err().contains("refinement.gap = 1.5"));
+}
+
+/// Largest speed and largest |p − ρ0 g (H − y)| / (ρ0 g H) over the active particles of all
+/// levels in `region`.
+fn tank_state(h: &Hierarchy, depth: f64, region: Zone) -> (f64, f64) {
+    let (mut umax, mut perr) = (0.0f64, 0.0f64);
+    for l in &h.levels {
+        let s = &l.solver;
+        let p = &s.parts;
+        let rg = s.params.eos.rho0 * 9.81;
+        for i in 0..p.n_fluid {
+            if p.role[i] != Role::Active || !region.contains(p.x[i]) {
+                continue;
+            }
+            umax = umax.max(p.u[i].norm());
+            perr = perr.max(((p.p[i] - rg * (depth - p.x[i].y)) / (rg * depth)).abs());
+        }
+    }
+    (umax, perr)
+}
+
+#[test]
+fn a_hydrostatic_tank_with_a_refinement_box_stays_still() {
+    // The tank of cases/hydrostatic.toml at H/Δx 25 with level 1 (H/Δx 50) in a submerged box,
+    // over 2 s (docs/validation/refinement.md). Judged where the levels meet: the box and its band
+    // (the coarse particles that see the shadow lie inside the box). (The tank's largest speeds, 1.13 % of √(gH) at the side
+    // walls and 2.1 % at the surface, are the uniform tank's own, equal to three digits.)
+    let (case, r) = tank(25.0);
+    let mut h = Hierarchy::new(&case, &r).unwrap();
+    let region = r.boxes[0].grown(0.07);
+    let m0 = h.masses();
+    let n1 = h.levels[1].solver.parts.n_fluid;
+    let scale = (9.81f64 * 0.5).sqrt();
+    let (mut worst_u, mut worst_p) = (0.0f64, 0.0f64);
+    let mut t = 0.0;
+    while h.t() < 2.0 - 1e-12 {
+        t += 0.1;
+        while h.t() < t - 1e-12 {
+            h.step(t).unwrap();
+        }
+        let (u, p) = tank_state(&h, 0.5, region);
+        worst_u = worst_u.max(u / scale);
+        worst_p = worst_p.max(p);
+    }
+    let m1 = h.masses();
+    let n1_end = h.levels[1].solver.parts.n_fluid;
+    println!(
+        "max |u| {:.3} % of √(gH), max |p − ρ0 g d| {:.3} % of ρ0 g H, fine particles {n1} -> {n1_end}, {:?}",
+        100.0 * worst_u,
+        100.0 * worst_p,
+        h.stats
+    );
+    // Measured: 0.52 % and 1.45 %; the fine level keeps every particle.
+    assert!(worst_u < 0.01, "max |u| {:.3} % of √(gH)", 100.0 * worst_u);
+    assert!(worst_p < 0.02, "max |p − ρ0 g d| {:.3} % of ρ0 g H", 100.0 * worst_p);
+    assert_eq!(m1[0], m0[0]);
+    assert_eq!(n1_end, n1, "fine count");
+    assert_eq!(h.stats.orphaned, 0);
+}
+
+/// RMS of |u − u_exact| over the active particles of `s` where `sel`, over the exact maximum
+/// speed.
+fn tg_error(s: &deltafish::scheme::Solver, tg: &deltafish::exact::TaylorGreen, sel: impl Fn(V2) -> bool) -> f64 {
+    let p = &s.parts;
+    let (mut e2, mut n) = (0.0, 0usize);
+    for i in 0..p.n_fluid {
+        if p.passive(i) || !sel(p.x[i]) {
+            continue;
+        }
+        e2 += (p.u[i] - tg.velocity(p.x[i], s.t)).norm_squared();
+        n += 1;
+    }
+    assert!(n > 0);
+    (e2 / n as f64).sqrt() / tg.max_speed(s.t)
+}
+
+#[test]
+fn taylor_green_with_a_refinement_box_is_no_worse_than_the_uniform_coarse_run() {
+    // PySPH's Taylor–Green at nx = 50 (Δx 0.02, h 0.04) with level 1 (Δx 0.01) in
+    // [0.3, 0.7]², to t = 0.5 s, against the uniform coarse run (docs/validation/refinement.md).
+    let t_end = 0.5;
+    let case = common::load("cases/taylor_green.toml", &[]);
+    let tg = setup::taylor_green(&case).unwrap();
+    let b = zone([0.3, 0.3], [0.7, 0.7]);
+    let mut h = Hierarchy::new(&case, &refinement(vec![b])).unwrap();
+    let m0 = h.masses();
+    let mut uc = setup::build(&case);
+    while h.t() < t_end - 1e-12 {
+        h.step(t_end).unwrap();
+    }
+    while uc.t < t_end - 1e-12 {
+        integrator::step(&mut uc, t_end).unwrap();
+    }
+    let (h_f, h_c) = (0.02, 0.04);
+    let inside = |x: V2| b.contains(x);
+    let outside = |x: V2| !b.contains(x);
+    let (fine, coarse) = (&h.levels[1].solver, &h.levels[0].solver);
+    let (in_r, in_c) = (tg_error(fine, &tg, inside), tg_error(&uc, &tg, inside));
+    let (out_r, out_c) = (tg_error(coarse, &tg, outside), tg_error(&uc, &tg, outside));
+    // Within 2h_f inside the boundary (the fine level), and beyond 2h_c outside it (the coarse).
+    let near = tg_error(fine, &tg, |x| inside(x) && !b.grown(-2.0 * h_f).contains(x));
+    let away = tg_error(coarse, &tg, |x| !b.grown(2.0 * h_c).contains(x));
+    let deep = tg_error(fine, &tg, |x| b.grown(-2.0 * h_c).contains(x));
+    let m1 = h.masses();
+    println!(
+        "inside {in_r:.3e} (uniform coarse {in_c:.3e}), outside {out_r:.3e} ({out_c:.3e}), near {near:.3e}, coarse away {away:.3e}, fine deep {deep:.3e}, masses {m0:?} -> {m1:?}, {:?}",
+        h.stats
+    );
+    // Measured: inside 3.62e-3 against 4.35e-3, outside 6.14e-3 against 6.24e-3.
+    assert!(
+        in_r < in_c,
+        "inside the box {in_r:.3e} against the uniform coarse {in_c:.3e}"
+    );
+    assert!(out_r < 1.02 * out_c, "outside the box {out_r:.3e} against {out_c:.3e}");
+    // The band takes the coarse level's values, so the interface carries the coarse error: at
+    // most 1.5× the coarse level's away from the boundary.
+    assert!(
+        near < 1.5 * away,
+        "within 2h of the boundary {near:.3e}, coarse away {away:.3e}"
+    );
+    // The coarse level never gains or loses a particle; the fine level's mass follows the coarse
+    // mass that crossed its band within 3 % (measured +2.3 %).
+    assert_eq!(m1[0], m0[0]);
+    assert!((m1[1] / m0[1] - 1.0).abs() < 0.03, "fine mass {} -> {}", m0[1], m1[1]);
+    assert!(h.stats.created > 0 && h.stats.deleted > 0, "{:?}", h.stats);
+    assert_eq!(h.stats.orphaned, 0);
+}
+
+#[test]
+fn a_refined_run_is_the_same_on_one_and_two_threads() {
+    let case = common::load("cases/taylor_green.toml", &[]);
+    let r = refinement(vec![zone([0.3, 0.3], [0.7, 0.7])]);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut h = Hierarchy::new(&case, &r).unwrap();
+            for _ in 0..60 {
+                h.step(1.0).unwrap();
+            }
+            h.levels
+                .iter()
+                .map(|l| {
+                    (
+                        l.solver.parts.x.clone(),
+                        l.solver.parts.u.clone(),
+                        l.solver.parts.id.clone(),
+                    )
+                })
+                .collect::<Vec<_>>()
+        })
+    };
+    assert!(run(1) == run(2));
+}
