@@ -52,6 +52,14 @@ impl Zone {
         }
     }
 
+    /// The box moved by `d`.
+    pub fn moved(&self, d: V2) -> Zone {
+        Zone {
+            lo: self.lo + d,
+            hi: self.hi + d,
+        }
+    }
+
     /// Whether the box is non-empty.
     pub fn is_proper(&self) -> bool {
         self.lo.x < self.hi.x && self.lo.y < self.hi.y
@@ -67,9 +75,12 @@ pub struct Refinement {
     /// shadow is B_k shrunk by o.
     pub overlap: f64,
     /// The gap below which no child is made next to an existing fine particle, over the fine
-    /// Δx (–), default 0.5: a guard against doubles where a parent crosses the band's edge back
-    /// and forth.
+    /// Δx (–), default 0.25: a guard against doubles where a parent crosses its edge back and
+    /// forth (its children sit within round-off of their sites then). A wider gap starves an
+    /// inflow edge (docs/validation/refinement.md, "Tried").
     pub gap: f64,
+    /// The boxes' velocity (m/s), default 0: every box moves with it, B_k(t) = B_k + v t.
+    pub velocity: V2,
 }
 
 /// Counts of what the refinement did (cumulative).
@@ -102,6 +113,8 @@ pub struct Level {
     next_id: u32,
     /// Per parent id, whether that parent lay inside this level's band after the last step.
     parents_inside: Vec<bool>,
+    /// The boxes' velocity (m/s).
+    velocity: V2,
 }
 
 /// The levels of a refined run.
@@ -243,8 +256,10 @@ pub fn check(case: &Case, r: &Refinement) -> Result<(), String> {
     let hr = case.discretisation.h_over_dx;
     let dx0 = case.discretisation.dx;
     let layer = d.absorbing_layer;
+    let travel = r.velocity * case.time.t_end;
     for (k, z) in r.boxes.iter().enumerate() {
         let name = format!("refinement.boxes[{k}]");
+        let end = z.moved(travel);
         if !z.is_proper() {
             return Err(format!(
                 "{name} = [[{}, {}], [{}, {}]] m: the lower corner must be below and left of the upper",
@@ -257,13 +272,15 @@ pub fn check(case: &Case, r: &Refinement) -> Result<(), String> {
         let band = 2.0 * hr * dx_f + 3.0 * dx_f;
         let clear = 2.0 * hr * dx_c;
         // The band plus the coarse support stay inside the domain, off walls and the layer.
-        let need = z.grown(band + clear + layer);
-        for a in 0..2 {
-            if need.lo[a] < d.min[a] || need.hi[a] > d.max[a] {
-                return Err(format!(
-                    "{name} = [[{}, {}], [{}, {}]] m: with its band ({band:.4e} m), the coarse support ({clear:.4e} m) and the absorbing layer ({layer:.4e} m) it reaches outside the domain [[{}, {}], [{}, {}]] m; keep it that far inside",
-                    z.lo.x, z.lo.y, z.hi.x, z.hi.y, d.min[0], d.min[1], d.max[0], d.max[1]
-                ));
+        for (when, at) in [("", *z), (" at t_end (moved by refinement.velocity)", end)] {
+            let need = at.grown(band + clear + layer);
+            for a in 0..2 {
+                if need.lo[a] < d.min[a] || need.hi[a] > d.max[a] {
+                    return Err(format!(
+                        "{name} = [[{}, {}], [{}, {}]] m{when}: with its band ({band:.4e} m), the coarse support ({clear:.4e} m) and the absorbing layer ({layer:.4e} m) it reaches outside the domain [[{}, {}], [{}, {}]] m; keep it that far inside",
+                        at.lo.x, at.lo.y, at.hi.x, at.hi.y, d.min[0], d.min[1], d.max[0], d.max[1]
+                    ));
+                }
             }
         }
         let inner = z.grown(-r.overlap * clear);
@@ -348,6 +365,7 @@ impl Hierarchy {
                 shadow,
                 next_id,
                 parents_inside: Vec::new(),
+                velocity: r.velocity,
             });
         }
         let mut h = Hierarchy {
@@ -516,7 +534,7 @@ impl Hierarchy {
     fn create(&mut self, k: usize) {
         let (head, tail) = self.levels.split_at_mut(k);
         let (parent, l) = (&head[k - 1], &mut tail[0]);
-        let band = l.band.unwrap();
+        let band = l.band.unwrap().moved(l.offset());
         let dx = l.solver.params.dx;
         let gap = self.gap * dx;
         let dom = l.solver.domain;
@@ -591,6 +609,7 @@ impl Level {
     /// The role of a particle of this level at `x` (eq. 28); None: beyond the band's edge plus
     /// the parent's Δx, to be deleted.
     fn role_or_delete(&self, x: V2) -> Option<Role> {
+        let x = x - self.offset();
         if let (Some(z), Some(b)) = (self.zone, self.band) {
             if !b.grown(2.0 * self.solver.params.dx).contains(x) {
                 return None;
@@ -603,6 +622,16 @@ impl Level {
             return Some(Role::Shadow);
         }
         Some(Role::Active)
+    }
+
+    /// How far the boxes have moved at this level's time (m).
+    fn offset(&self) -> V2 {
+        self.velocity * self.solver.t
+    }
+
+    /// The box B_k at this level's time (level k ≥ 1).
+    pub fn zone_now(&self) -> Option<Zone> {
+        self.zone.map(|z| z.moved(self.offset()))
     }
 
     fn role(&self, x: V2) -> Role {

@@ -21,7 +21,8 @@ fn refinement(boxes: Vec<Zone>) -> Refinement {
     Refinement {
         boxes,
         overlap: 1.0,
-        gap: 0.5,
+        gap: 0.25,
+        velocity: V2::zeros(),
     }
 }
 
@@ -217,7 +218,7 @@ fn taylor_green_with_a_refinement_box_is_no_worse_than_the_uniform_coarse_run() 
         "inside {in_r:.3e} (uniform coarse {in_c:.3e}), outside {out_r:.3e} ({out_c:.3e}), near {near:.3e}, coarse away {away:.3e}, fine deep {deep:.3e}, masses {m0:?} -> {m1:?}, {:?}",
         h.stats
     );
-    // Measured: inside 3.62e-3 against 4.35e-3, outside 6.14e-3 against 6.24e-3.
+    // Measured: inside 3.60e-3 against 4.35e-3, outside 6.15e-3 against 6.23e-3.
     assert!(
         in_r < in_c,
         "inside the box {in_r:.3e} against the uniform coarse {in_c:.3e}"
@@ -230,7 +231,7 @@ fn taylor_green_with_a_refinement_box_is_no_worse_than_the_uniform_coarse_run() 
         "within 2h of the boundary {near:.3e}, coarse away {away:.3e}"
     );
     // The coarse level never gains or loses a particle; the fine level's mass follows the coarse
-    // mass that crossed its band within 3 % (measured +2.3 %).
+    // mass that crossed its band within 3 % (measured +1.1 %).
     assert_eq!(m1[0], m0[0]);
     assert!((m1[1] / m0[1] - 1.0).abs() < 0.03, "fine mass {} -> {}", m0[1], m1[1]);
     assert!(h.stats.created > 0 && h.stats.deleted > 0, "{:?}", h.stats);
@@ -261,4 +262,59 @@ fn a_refined_run_is_the_same_on_one_and_two_threads() {
         })
     };
     assert!(run(1) == run(2));
+}
+
+#[test]
+fn a_box_moving_through_a_hydrostatic_tank_leaves_it_still() {
+    // The tank widened to 1 m at H/Δx 25; the box of the still test carried at 0.4 m/s for 1 s,
+    // so that coarse particles are refined at its front and fine ones deleted behind it
+    // (docs/validation/refinement.md).
+    let case = common::load(
+        "cases/hydrostatic.toml",
+        &[
+            "discretisation.dx=0.02",
+            "time.t_end=1.0",
+            "domain.max=[1.0, 0.6]",
+            "fluid.blocks=[[0.0, 0.0, 1.0, 0.5]]",
+        ],
+    );
+    let mut r = refinement(vec![zone([0.16, 0.16], [0.34, 0.33])]);
+    r.velocity = V2::new(0.4, 0.0);
+    let mut h = Hierarchy::new(&case, &r).unwrap();
+    let m0 = h.masses();
+    let scale = (9.81f64 * 0.5).sqrt();
+    let (mut worst_u, mut worst_p) = (0.0f64, 0.0f64);
+    let mut counts = Vec::new();
+    let mut t = 0.0;
+    while h.t() < 1.0 - 1e-12 {
+        t += 0.1;
+        while h.t() < t - 1e-12 {
+            h.step(t).unwrap();
+        }
+        let region = h.levels[1].zone_now().unwrap().grown(0.07);
+        let (u, p) = tank_state(&h, 0.5, region);
+        worst_u = worst_u.max(u / scale);
+        worst_p = worst_p.max(p);
+        counts.push(h.levels[1].solver.parts.n_fluid);
+    }
+    let m1 = h.masses();
+    println!(
+        "max |u| {:.3} % of √(gH), max |p − ρ0 g d| {:.3} % of ρ0 g H, fine counts {counts:?}, masses {m0:?} -> {m1:?}, {:?}",
+        100.0 * worst_u,
+        100.0 * worst_p,
+        h.stats
+    );
+    assert!(worst_u < 0.01, "max |u| {:.3} % of √(gH)", 100.0 * worst_u);
+    assert!(worst_p < 0.02, "max |p − ρ0 g d| {:.3} % of ρ0 g H", 100.0 * worst_p);
+    assert_eq!(m1[0], m0[0]);
+    // No drift: the count at the end within 1 % of the first (measured 930 against 926); on the
+    // way it swings with the phase of the moving edges against the coarse lattice, by at most
+    // the children of one coarse column of the refined height (measured 44; the column holds
+    // 2 × 0.30 m / Δx₁ = 60).
+    let (lo, hi) = (*counts.iter().min().unwrap(), *counts.iter().max().unwrap());
+    let last = *counts.last().unwrap() as f64;
+    assert!((last / counts[0] as f64 - 1.0).abs() < 0.01, "fine counts {counts:?}");
+    assert!(hi - lo <= 60, "fine counts {counts:?}");
+    assert!(h.stats.created > 0 && h.stats.deleted > 0);
+    assert_eq!(h.stats.orphaned, 0);
 }
