@@ -19,7 +19,6 @@
 //! and coarse particles entering a band give it four children each (eq. 29).
 
 use crate::case::Case;
-use crate::domain::Domain;
 use crate::integrator::{self, BlowUp};
 use crate::kernel::WendlandC2;
 use crate::pairs::neighbours::Grid;
@@ -138,11 +137,13 @@ pub struct Interpolated {
     pub how: Fill,
 }
 
+/// How an interpolated value was had.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Fill {
+    /// First-order MLS (eq. 27).
     Mls,
+    /// Shepard's sum, where the MLS matrix was ill-conditioned.
     Shepard,
-    Orphan,
 }
 
 /// First-order moving-least-squares interpolation of ρ and u at `x` from the particles
@@ -636,11 +637,6 @@ impl Level {
 
     fn role(&self, x: V2) -> Role {
         self.role_or_delete(x).unwrap_or(Role::Band)
-    }
-
-    /// The level's domain (m).
-    pub fn domain(&self) -> Domain {
-        self.solver.domain
     }
 }
 

@@ -131,6 +131,27 @@ fn tank_state(h: &Hierarchy, depth: f64, region: Zone) -> (f64, f64) {
     (umax, perr)
 }
 
+/// Step `h` to `t_end`, every 0.1 s taking `tank_state` where the levels meet (the box now,
+/// grown by its band): the worst max |u| over √(gH), the worst |p − ρ0 g d| over ρ0 g H, and the
+/// fine level's particle count at each sample.
+fn watch_tank(h: &mut Hierarchy, t_end: f64) -> (f64, f64, Vec<usize>) {
+    let scale = (9.81f64 * 0.5).sqrt();
+    let (mut worst_u, mut worst_p, mut counts) = (0.0f64, 0.0f64, Vec::new());
+    let mut t = 0.0;
+    while h.t() < t_end - 1e-12 {
+        t += 0.1;
+        while h.t() < t - 1e-12 {
+            h.step(t).unwrap();
+        }
+        let region = h.levels[1].zone_now().unwrap().grown(0.07);
+        let (u, p) = tank_state(h, 0.5, region);
+        worst_u = worst_u.max(u / scale);
+        worst_p = worst_p.max(p);
+        counts.push(h.levels[1].solver.parts.n_fluid);
+    }
+    (worst_u, worst_p, counts)
+}
+
 #[test]
 fn a_hydrostatic_tank_with_a_refinement_box_stays_still() {
     // The tank of cases/hydrostatic.toml at H/Δx 25 with level 1 (H/Δx 50) in a submerged box,
@@ -139,23 +160,11 @@ fn a_hydrostatic_tank_with_a_refinement_box_stays_still() {
     // walls and 2.1 % at the surface, are the uniform tank's own, equal to three digits.)
     let (case, r) = tank(25.0);
     let mut h = Hierarchy::new(&case, &r).unwrap();
-    let region = r.boxes[0].grown(0.07);
     let m0 = h.masses();
     let n1 = h.levels[1].solver.parts.n_fluid;
-    let scale = (9.81f64 * 0.5).sqrt();
-    let (mut worst_u, mut worst_p) = (0.0f64, 0.0f64);
-    let mut t = 0.0;
-    while h.t() < 2.0 - 1e-12 {
-        t += 0.1;
-        while h.t() < t - 1e-12 {
-            h.step(t).unwrap();
-        }
-        let (u, p) = tank_state(&h, 0.5, region);
-        worst_u = worst_u.max(u / scale);
-        worst_p = worst_p.max(p);
-    }
+    let (worst_u, worst_p, counts) = watch_tank(&mut h, 2.0);
     let m1 = h.masses();
-    let n1_end = h.levels[1].solver.parts.n_fluid;
+    let n1_end = *counts.last().unwrap();
     println!(
         "max |u| {:.3} % of √(gH), max |p − ρ0 g d| {:.3} % of ρ0 g H, fine particles {n1} -> {n1_end}, {:?}",
         100.0 * worst_u,
@@ -282,21 +291,7 @@ fn a_box_moving_through_a_hydrostatic_tank_leaves_it_still() {
     r.velocity = V2::new(0.4, 0.0);
     let mut h = Hierarchy::new(&case, &r).unwrap();
     let m0 = h.masses();
-    let scale = (9.81f64 * 0.5).sqrt();
-    let (mut worst_u, mut worst_p) = (0.0f64, 0.0f64);
-    let mut counts = Vec::new();
-    let mut t = 0.0;
-    while h.t() < 1.0 - 1e-12 {
-        t += 0.1;
-        while h.t() < t - 1e-12 {
-            h.step(t).unwrap();
-        }
-        let region = h.levels[1].zone_now().unwrap().grown(0.07);
-        let (u, p) = tank_state(&h, 0.5, region);
-        worst_u = worst_u.max(u / scale);
-        worst_p = worst_p.max(p);
-        counts.push(h.levels[1].solver.parts.n_fluid);
-    }
+    let (worst_u, worst_p, counts) = watch_tank(&mut h, 1.0);
     let m1 = h.masses();
     println!(
         "max |u| {:.3} % of √(gH), max |p − ρ0 g d| {:.3} % of ρ0 g H, fine counts {counts:?}, masses {m0:?} -> {m1:?}, {:?}",
