@@ -82,6 +82,18 @@ pub struct Refinement {
     pub velocity: V2,
 }
 
+impl Refinement {
+    /// Fixed boxes with the default overlap and gap.
+    pub fn new(boxes: Vec<Zone>) -> Self {
+        Refinement {
+            boxes,
+            overlap: 1.0,
+            gap: 0.25,
+            velocity: V2::zeros(),
+        }
+    }
+}
+
 /// Counts of what the refinement did (cumulative).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RefineStats {

@@ -17,15 +17,6 @@ fn zone(lo: [f64; 2], hi: [f64; 2]) -> Zone {
     }
 }
 
-fn refinement(boxes: Vec<Zone>) -> Refinement {
-    Refinement {
-        boxes,
-        overlap: 1.0,
-        gap: 0.25,
-        velocity: V2::zeros(),
-    }
-}
-
 /// Sources of a lattice of spacing dx round the origin, within `keep` of it, with fields f.
 fn lattice_sources(dx: f64, keep: impl Fn(V2) -> bool, f: impl Fn(V2) -> (f64, V2)) -> Vec<(V2, f64, f64, V2)> {
     let mut v = Vec::new();
@@ -88,7 +79,7 @@ fn tank(n: f64) -> (Case, Refinement) {
         "cases/hydrostatic.toml",
         &[&format!("discretisation.dx={}", 0.5 / n), "time.t_end=2.0"],
     );
-    (case, refinement(vec![zone([0.16, 0.16], [0.34, 0.33])]))
+    (case, Refinement::new(vec![zone([0.16, 0.16], [0.34, 0.33])]))
 }
 
 #[test]
@@ -203,7 +194,7 @@ fn taylor_green_with_a_refinement_box_is_no_worse_than_the_uniform_coarse_run() 
     let case = common::load("cases/taylor_green.toml", &[]);
     let tg = setup::taylor_green(&case).unwrap();
     let b = zone([0.3, 0.3], [0.7, 0.7]);
-    let mut h = Hierarchy::new(&case, &refinement(vec![b])).unwrap();
+    let mut h = Hierarchy::new(&case, &Refinement::new(vec![b])).unwrap();
     let m0 = h.masses();
     let mut uc = setup::build(&case);
     while h.t() < t_end - 1e-12 {
@@ -250,7 +241,7 @@ fn taylor_green_with_a_refinement_box_is_no_worse_than_the_uniform_coarse_run() 
 #[test]
 fn a_refined_run_is_the_same_on_one_and_two_threads() {
     let case = common::load("cases/taylor_green.toml", &[]);
-    let r = refinement(vec![zone([0.3, 0.3], [0.7, 0.7])]);
+    let r = Refinement::new(vec![zone([0.3, 0.3], [0.7, 0.7])]);
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
@@ -287,7 +278,7 @@ fn a_box_moving_through_a_hydrostatic_tank_leaves_it_still() {
             "fluid.blocks=[[0.0, 0.0, 1.0, 0.5]]",
         ],
     );
-    let mut r = refinement(vec![zone([0.16, 0.16], [0.34, 0.33])]);
+    let mut r = Refinement::new(vec![zone([0.16, 0.16], [0.34, 0.33])]);
     r.velocity = V2::new(0.4, 0.0);
     let mut h = Hierarchy::new(&case, &r).unwrap();
     let m0 = h.masses();
