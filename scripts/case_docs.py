@@ -26,9 +26,11 @@ TABLES = [  # struct, TOML path, heading text
     ("BodyCfg", "bodies[]", None),
     ("UndulationCfg", "bodies[].undulation", None),
     ("CheckCfg", "check[]", None),
+    ("RefinementCfg", "refinement", None),
+    ("BoxCfg", "refinement.boxes[]", None),
 ]
 TOP_TABLES = {"domain", "fluid", "discretisation", "scheme", "time", "initial", "output",
-              "walls", "diagnostics", "check", "bodies"}
+              "walls", "diagnostics", "check", "bodies", "refinement"}
 
 
 def snake(name):

@@ -2,13 +2,15 @@
 //! neighbour rebuilds as they fall due) on the Taylor–Green case, and on any case file as it is.
 
 use crate::case::Case;
-use crate::integrator;
 use std::time::Instant;
 
 /// One measurement.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct BenchResult {
+    /// Fluid particles stepped (every level's, passive ones included, in a refined case).
     pub particles: usize,
+    /// A refined case's fluid particles per level, coarse to fine (empty without refinement).
+    pub per_level: Vec<usize>,
     pub threads: usize,
     pub steps: u64,
     pub seconds: f64,
@@ -24,21 +26,27 @@ pub fn taylor_green_case(n: usize, base: &Case) -> Case {
 }
 
 /// Time `steps` steps after `warmup` steps on the current rayon pool (µs per *fluid*
-/// particle-step). A case that blows up is an error naming the step.
+/// particle-step; a refined case's every level's). A case that blows up is an error naming the
+/// step.
 pub fn measure(case: &Case, warmup: u64, steps: u64) -> Result<BenchResult, String> {
-    let mut s = crate::setup::build(case);
+    let mut s = crate::run::Stepper::build(case)?;
     let blew = |e: crate::guard::BlowUp| format!("{}: {e}", case.name);
     for _ in 0..warmup {
-        integrator::step(&mut s, f64::INFINITY).map_err(blew)?;
+        s.step(f64::INFINITY).map_err(blew)?;
     }
     let t0 = Instant::now();
     for _ in 0..steps {
-        integrator::step(&mut s, f64::INFINITY).map_err(blew)?;
+        s.step(f64::INFINITY).map_err(blew)?;
     }
     let secs = t0.elapsed().as_secs_f64();
-    let n = s.parts.n_fluid;
+    let n = s.n_fluid();
+    let per_level = match &s {
+        crate::run::Stepper::One(_) => Vec::new(),
+        crate::run::Stepper::Levels(h) => h.levels.iter().map(|l| l.solver.parts.n_fluid).collect(),
+    };
     Ok(BenchResult {
         particles: n,
+        per_level,
         threads: rayon::current_num_threads(),
         steps,
         seconds: secs,

@@ -78,6 +78,10 @@ pub struct Case {
     /// Moving bodies filled with ghost particles: the fish (model.md, "The fish").
     #[serde(default)]
     pub bodies: Vec<BodyCfg>,
+    /// Adaptive particle refinement: nested boxes at Δx/2, Δx/4, … (docs/model.md,
+    /// "Refinement"); default none.
+    #[serde(default)]
+    pub refinement: Option<RefinementCfg>,
     /// What loading noted (earlier spellings of a field, read under their new name); the
     /// command line prints them. No part of the case's meaning.
     #[serde(skip)]
@@ -908,6 +912,66 @@ impl Default for InitialCfg {
     }
 }
 
+/// Adaptive particle refinement (docs/model.md, "Refinement", eqs. 27–29): level k = 1, 2, …
+/// covers `boxes[k-1]` at Δx/2^k with the same h/Δx; the levels meet through passive particles,
+/// and all of them step at the finest level's Δt. The outputs show each place once, at its
+/// finest level, with the level as a field (docs/outputs.md, "A refined run"). Each box, with its
+/// band and the coarse support, must lie inside the domain, clear of walls and the absorbing
+/// layer, at t = 0 and at t_end; not yet with bodies or checkpoints.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RefinementCfg {
+    /// The boxes B_1, B_2, … (m), coarse to fine, each inside the one before by its band and
+    /// overlap; 1 to 4 of them.
+    pub boxes: Vec<BoxCfg>,
+    /// The overlap of each level pair over 2h of the coarser level (–), default 1, in [1, 10]:
+    /// the coarse level is passive in B_k shrunk by it.
+    #[serde(default = "d_one")]
+    pub overlap: f64,
+    /// The gap below which no child is made next to an existing fine particle, over the fine Δx
+    /// (–), default 0.25, in (0, 1).
+    #[serde(default = "d_gap")]
+    pub gap: f64,
+    /// The boxes' common velocity [vx, vy] (m/s), default [0, 0]: B_k(t) = B_k + v t.
+    #[serde(default)]
+    pub velocity: [f64; 2],
+}
+
+/// One refinement box.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BoxCfg {
+    /// Lower corner [x, y] (m) at t = 0.
+    pub min: [f64; 2],
+    /// Upper corner [x, y] (m) at t = 0.
+    pub max: [f64; 2],
+}
+
+fn d_gap() -> f64 {
+    0.25
+}
+
+impl RefinementCfg {
+    /// The solver's refinement (`refine::Refinement`).
+    pub fn refinement(&self) -> crate::refine::Refinement {
+        use crate::refine::{Refinement, Zone};
+        use crate::V2;
+        Refinement {
+            boxes: self
+                .boxes
+                .iter()
+                .map(|b| Zone {
+                    lo: V2::new(b.min[0], b.min[1]),
+                    hi: V2::new(b.max[0], b.max[1]),
+                })
+                .collect(),
+            overlap: self.overlap,
+            gap: self.gap,
+            velocity: V2::new(self.velocity[0], self.velocity[1]),
+        }
+    }
+}
+
 /// Output.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -1456,6 +1520,16 @@ impl Case {
             sides.push(wall.side);
         }
         self.validate_bodies()?;
+        if let Some(r) = &self.refinement {
+            crate::refine::check(self, &r.refinement())?;
+            if let Some(e) = self.output.checkpoint_every {
+                return Err(err(
+                    "output.checkpoint_every",
+                    e,
+                    "checkpoints of a refined run are not built yet: remove it, or the [refinement] section",
+                ));
+            }
+        }
         if self.diagnostics.probes.len() > MAX_ENTRIES {
             return Err(err(
                 "diagnostics.probes",
@@ -1565,6 +1639,19 @@ impl Case {
         }
         let n = self.particle_estimate();
         let limit = max_particles();
+        let refined = self.refined_estimate();
+        // (A non-finite remainder, from boxes of 1e300 m, is the refinement's too.)
+        let own = n - refined;
+        if n > limit as f64 && (own <= limit as f64 || !own.is_finite()) {
+            return Err(err(
+                "refinement.boxes",
+                format!("{} boxes", self.refinement.as_ref().map_or(0, |r| r.boxes.len())),
+                &format!(
+                    "the refinement levels add about {refined:.3e} particles, {n:.3e} in all, more than the budget of {limit}; \
+                     shrink the boxes or drop a level, or whoever runs it may raise the budget with --max-particles N or DELTAFISH_MAX_PARTICLES=N"
+                ),
+            ));
+        }
         if n > limit as f64 {
             return Err(err(
                 "discretisation.dx",
@@ -1612,12 +1699,31 @@ impl Case {
                 cells(b.length) * (2.0 * half / dx + 2.0 * layers)
             })
             .sum();
-        let n = fluid + walls + bodies;
+        let n = fluid + walls + bodies + self.refined_estimate();
         if n.is_finite() {
             n
         } else {
             f64::INFINITY
         }
+    }
+
+    /// An upper estimate of the particles the refinement levels add: each level's lattice over
+    /// its box grown by its band and deletion margin (every level is a full solver).
+    pub fn refined_estimate(&self) -> f64 {
+        let dx = self.discretisation.dx;
+        let hr = self.discretisation.h_over_dx;
+        self.refinement.as_ref().map_or(0.0, |r| {
+            r.boxes
+                .iter()
+                .enumerate()
+                .map(|(k, b)| {
+                    let dxk = dx / f64::powi(2.0, k as i32 + 1);
+                    let grow = 2.0 * (2.0 * hr * dxk + 3.0 * dxk);
+                    let side = |a: usize| ((b.max[a] - b.min[a]).abs() + grow) / dxk + 1.0;
+                    side(0) * side(1)
+                })
+                .sum()
+        })
     }
 
     fn validate_bodies(&self) -> Result<(), CaseError> {

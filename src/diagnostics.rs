@@ -212,23 +212,31 @@ pub fn taylor_green_errors(s: &Solver, tg: &TaylorGreen) -> (f64, f64, f64) {
     let umax_exact = tg.max_speed(t);
     let umax = crate::integrator::max_speed(&s.parts.u[..nf]);
     let linf = (umax - umax_exact).abs() / umax_exact;
+    // Per particle; a refined run's view weights each by its volume m/ρ, so that a finer
+    // level's four particles per coarse one count for the area they cover.
+    let wt = |i: usize| match s.shown {
+        Some(_) => s.parts.m[i] / s.parts.rho[i],
+        None => 1.0,
+    };
     let (mut num, mut den) = (0.0, 0.0);
-    let mut pmean = 0.0;
+    let (mut pmean, mut wsum) = (0.0, 0.0);
     for i in 0..nf {
         let ue = tg.velocity(s.parts.x[i], t).norm();
-        num += (s.parts.u[i].norm() - ue).abs();
-        den += ue;
-        pmean += s.parts.p[i];
+        let w = wt(i);
+        num += w * (s.parts.u[i].norm() - ue).abs();
+        den += w * ue;
+        pmean += w * s.parts.p[i];
+        wsum += w;
     }
-    pmean /= nf as f64;
+    pmean /= wsum;
     let l1 = num / den;
     let (mut perr, mut pmax) = (0.0, 0.0f64);
     for i in 0..nf {
         let pe = tg.pressure(s.parts.x[i], t);
-        perr += (s.parts.p[i] - pmean - pe).abs();
+        perr += wt(i) * (s.parts.p[i] - pmean - pe).abs();
         pmax = pmax.max(pe.abs());
     }
-    let p_l1 = perr / nf as f64 / pmax;
+    let p_l1 = perr / wsum / pmax;
     (linf, l1, p_l1)
 }
 

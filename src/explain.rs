@@ -68,7 +68,31 @@ pub fn derived(case: &Case) -> serde_json::Value {
         })
     });
     let d = case.derived();
-    let (dt, limit) = crate::timestep::stable_dt(p.cfl, p.h, p.eos.c0, case.fluid.u_ref, p.nu, g);
+    let stable = |h: f64| crate::timestep::stable_dt(p.cfl, h, p.eos.c0, case.fluid.u_ref, p.nu, g);
+    // A refined run steps every level at the finest level's Δt (docs/model.md, "Refinement").
+    let levels = case.refinement.as_ref().map_or(0, |r| r.boxes.len());
+    let (dt, limit) = stable(p.h / f64::powi(2.0, levels as i32));
+    let refinement = case.refinement.as_ref().map(|r| {
+        let hr = case.discretisation.h_over_dx;
+        r.boxes
+            .iter()
+            .enumerate()
+            .map(|(k, b)| {
+                let dx = d.dx / f64::powi(2.0, k as i32 + 1);
+                let band = 2.0 * hr * dx + dx;
+                let cells = |a: usize| ((b.max[a] - b.min[a] + 2.0 * band) / dx).round();
+                json!({
+                    "level": k + 1,
+                    "dx_m": dx,
+                    "h_m": hr * dx,
+                    "box_m": [b.min, b.max],
+                    "band_m": band,
+                    "n_fluid_about": (cells(0) * cells(1)) as u64,
+                    "own_dt_s": stable(hr * dx).0,
+                })
+            })
+            .collect::<Vec<_>>()
+    });
     json!({
         "n_fluid": parts.n_fluid,
         "n_ghost": parts.len() - parts.n_fluid,
@@ -87,6 +111,7 @@ pub fn derived(case: &Case) -> serde_json::Value {
         "integrator": format!("{:?}", case.time.integrator).to_lowercase(),
         "bodies": bodies,
         "tank_acoustic_modes": tank,
+        "refinement_levels": refinement,
     })
 }
 

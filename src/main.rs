@@ -325,6 +325,31 @@ fn run_case_from(
     Ok(summary)
 }
 
+/// The refinement levels of `explain`, one row each (dt_s above is the finest level's).
+fn print_levels(levels: &serde_json::Value) {
+    let Some(list) = levels.as_array() else {
+        return;
+    };
+    println!(
+        "  refinement levels (every level steps at dt_s, the finest level's)\n    {:>5} {:>11} {:>11} {:>31} {:>10} {:>11}",
+        "level", "dx m", "h m", "box m", "fluid ≈", "own dt s"
+    );
+    for l in list {
+        let f = |v: &serde_json::Value| v.as_f64().map_or("-".to_string(), |x| format!("{x:.4e}"));
+        let b = &l["box_m"];
+        let corner = |c: &serde_json::Value| format!("[{}, {}]", c[0], c[1]);
+        println!(
+            "    {:>5} {:>11} {:>11} {:>31} {:>10} {:>11}",
+            l["level"],
+            f(&l["dx_m"]),
+            f(&l["h_m"]),
+            format!("{}–{}", corner(&b[0]), corner(&b[1])),
+            l["n_fluid_about"],
+            f(&l["own_dt_s"])
+        );
+    }
+}
+
 /// The bodies of `explain`, one row each.
 fn print_bodies(bodies: &serde_json::Value) {
     let Some(list) = bodies.as_array().filter(|l| !l.is_empty()) else {
@@ -491,11 +516,12 @@ fn main() -> ExitCode {
             }
             println!("case {}", case.name);
             for (k, v) in d.as_object().into_iter().flatten() {
-                if k != "tank_acoustic_modes" && k != "bodies" {
+                if k != "tank_acoustic_modes" && k != "bodies" && k != "refinement_levels" {
                     println!("  {k:<20} {v}");
                 }
             }
             print_bodies(&d["bodies"]);
+            print_levels(&d["refinement_levels"]);
             print_tank_modes(&d["tank_acoustic_modes"]);
             ExitCode::SUCCESS
         }
@@ -556,8 +582,18 @@ fn main() -> ExitCode {
                         }
                     };
                     println!(
-                        "{:<18} {:>10} {:>8} {:>6} {:>10.3} {:>22.3}",
-                        case.name, r.particles, r.threads, r.steps, r.seconds, r.us_per_particle_step
+                        "{:<18} {:>10} {:>8} {:>6} {:>10.3} {:>22.3}{}",
+                        case.name,
+                        r.particles,
+                        r.threads,
+                        r.steps,
+                        r.seconds,
+                        r.us_per_particle_step,
+                        if r.per_level.is_empty() {
+                            String::new()
+                        } else {
+                            format!("   per level {:?}", r.per_level)
+                        }
                     );
                 }
             }

@@ -18,7 +18,7 @@
 //! coarse ones leaving the shadow are active again with the values they carry (derefinement),
 //! and coarse particles entering a band give it four children each (eq. 29).
 
-use crate::case::Case;
+use crate::case::{err, Case, CaseError};
 use crate::integrator::{self, BlowUp};
 use crate::kernel::WendlandC2;
 use crate::pairs::neighbours::Grid;
@@ -135,6 +135,8 @@ pub struct Hierarchy {
     pub stats: RefineStats,
 }
 
+/// The most refinement levels beyond the case's own (–).
+pub const MAX_LEVELS: usize = 4;
 /// Σ V W below which a passive particle is orphaned (eq. 27).
 pub const ORPHAN_SUM: f64 = 0.05;
 /// Condition number (1-norm estimate) of the MLS matrix above which Shepard's sum is used.
@@ -246,23 +248,34 @@ impl<'a> Gather<'a> {
 /// Check a refinement against its case: boxes proper, nested with room for the bands and the
 /// overlap, clear of walls and the absorbing layer, inside the domain (not across a periodic
 /// side). The error names the field, the value and what is allowed.
-pub fn check(case: &Case, r: &Refinement) -> Result<(), String> {
+pub fn check(case: &Case, r: &Refinement) -> Result<(), CaseError> {
     if !(r.overlap >= 1.0 && r.overlap <= 10.0) {
-        return Err(format!(
-            "refinement.overlap = {}: must be in [1, 10] (× 2h of the coarser level), so that every passive particle sees only active ones",
-            r.overlap
+        return Err(err(
+            "refinement.overlap",
+            r.overlap,
+            "must be in [1, 10] (× 2h of the coarser level), so that every passive particle sees only active ones",
         ));
     }
     if !(r.gap > 0.0 && r.gap < 1.0) {
-        return Err(format!("refinement.gap = {}: must be in (0, 1) (× the fine Δx)", r.gap));
+        return Err(err("refinement.gap", r.gap, "must be in (0, 1) (× the fine Δx)"));
+    }
+    for a in 0..2 {
+        if !r.velocity[a].is_finite() {
+            return Err(err(
+                &format!("refinement.velocity[{a}]"),
+                r.velocity[a],
+                "must be a finite number (m/s)",
+            ));
+        }
     }
     if r.boxes.is_empty() {
-        return Err("refinement.boxes is empty: give at least one box".into());
+        return Err(err("refinement.boxes", "[]", "give at least one box"));
     }
-    if r.boxes.len() > 4 {
-        return Err(format!(
-            "refinement.boxes has {} boxes: at most 4 levels of refinement",
-            r.boxes.len()
+    if r.boxes.len() > MAX_LEVELS {
+        return Err(err(
+            "refinement.boxes",
+            format!("{} boxes", r.boxes.len()),
+            &format!("at most {MAX_LEVELS} levels of refinement"),
         ));
     }
     let d = &case.domain;
@@ -272,11 +285,13 @@ pub fn check(case: &Case, r: &Refinement) -> Result<(), String> {
     let travel = r.velocity * case.time.t_end;
     for (k, z) in r.boxes.iter().enumerate() {
         let name = format!("refinement.boxes[{k}]");
+        let shown = format!("min = [{}, {}], max = [{}, {}]", z.lo.x, z.lo.y, z.hi.x, z.hi.y);
         let end = z.moved(travel);
         if !z.is_proper() {
-            return Err(format!(
-                "{name} = [[{}, {}], [{}, {}]] m: the lower corner must be below and left of the upper",
-                z.lo.x, z.lo.y, z.hi.x, z.hi.y
+            return Err(err(
+                &name,
+                &shown,
+                "the lower corner (min) must be finite and below and left of the upper (max), m",
             ));
         }
         let dx_f = dx0 / f64::powi(2.0, k as i32 + 1);
@@ -289,19 +304,26 @@ pub fn check(case: &Case, r: &Refinement) -> Result<(), String> {
             let need = at.grown(band + clear + layer);
             for a in 0..2 {
                 if need.lo[a] < d.min[a] || need.hi[a] > d.max[a] {
-                    return Err(format!(
-                        "{name} = [[{}, {}], [{}, {}]] m{when}: with its band ({band:.4e} m), the coarse support ({clear:.4e} m) and the absorbing layer ({layer:.4e} m) it reaches outside the domain [[{}, {}], [{}, {}]] m; keep it that far inside",
-                        at.lo.x, at.lo.y, at.hi.x, at.hi.y, d.min[0], d.min[1], d.max[0], d.max[1]
+                    return Err(err(
+                        &name,
+                        format!("min = [{}, {}], max = [{}, {}] m{when}", at.lo.x, at.lo.y, at.hi.x, at.hi.y),
+                        &format!(
+                            "with its band ({band:.4e} m), the coarse support ({clear:.4e} m) and the absorbing layer ({layer:.4e} m) it reaches outside the domain {:?}–{:?} m; keep it that far inside",
+                            d.min, d.max
+                        ),
                     ));
                 }
             }
         }
         let inner = z.grown(-r.overlap * clear);
         if !inner.is_proper() {
-            return Err(format!(
-                "{name} = [[{}, {}], [{}, {}]] m is narrower than twice the overlap ({:.4e} m): no coarse particle would be passive under it",
-                z.lo.x, z.lo.y, z.hi.x, z.hi.y,
-                r.overlap * clear
+            return Err(err(
+                &name,
+                &shown,
+                &format!(
+                    "is narrower than twice the overlap ({:.4e} m): no coarse particle would be passive under it",
+                    r.overlap * clear
+                ),
             ));
         }
         if k > 0 {
@@ -310,17 +332,24 @@ pub fn check(case: &Case, r: &Refinement) -> Result<(), String> {
             let parent = r.boxes[k - 1];
             let room = parent.grown(-(band + r.overlap * clear));
             if !(room.lo.x <= z.lo.x && room.lo.y <= z.lo.y && room.hi.x >= z.hi.x && room.hi.y >= z.hi.y) {
-                return Err(format!(
-                    "{name} = [[{}, {}], [{}, {}]] m must lie inside refinement.boxes[{}] by at least its band and the overlap ({:.4e} m)",
-                    z.lo.x, z.lo.y, z.hi.x, z.hi.y,
-                    k - 1,
-                    band + r.overlap * clear
+                return Err(err(
+                    &name,
+                    &shown,
+                    &format!(
+                        "must lie inside refinement.boxes[{}] by at least its band and the overlap ({:.4e} m)",
+                        k - 1,
+                        band + r.overlap * clear
+                    ),
                 ));
             }
         }
     }
     if !case.bodies.is_empty() {
-        return Err("refinement with bodies is not built yet: a [[bodies]] case takes no refinement boxes".into());
+        return Err(err(
+            "refinement",
+            "a [refinement] section",
+            "refinement round bodies is not built yet: a case with [[bodies]] takes no refinement",
+        ));
     }
     Ok(())
 }
@@ -329,7 +358,7 @@ impl Hierarchy {
     /// The levels of `case` refined by `r` (checked by `check`): level 0 is the case's solver,
     /// level k its lattice at Δx/2^k kept in B_k and its band, with the case's initial state.
     pub fn new(case: &Case, r: &Refinement) -> Result<Hierarchy, String> {
-        check(case, r)?;
+        check(case, r).map_err(|e| e.to_string())?;
         let mut levels = Vec::with_capacity(r.boxes.len() + 1);
         let hr = case.discretisation.h_over_dx;
         for k in 0..=r.boxes.len() {
@@ -607,6 +636,65 @@ impl Hierarchy {
             self.stats.created += 1;
         }
         l.solver.set_particles(parts);
+    }
+
+    /// What an output shows of the run: one solver holding, for every level, the active
+    /// particles not under a finer level's box (the coarse level outside B_1, level 1 inside B_1
+    /// and outside B_2, …), so that each place is shown once, at its finest resolution, then
+    /// level 0's wall ghosts. Each level's λ, classes, normals and ω_z are computed at its own
+    /// resolution at the current positions (as `Solver::output_view` does for one level); the
+    /// level of each particle is in `Solver::shown`. The view's ids number its fluid 0, 1, … in
+    /// that order (ids of a level are not stable across output times: particles are created
+    /// and deleted). Not for stepping.
+    pub fn view(&mut self) -> Solver {
+        let n = self.levels.len();
+        let mut parts = Particles::default();
+        let mut shown = crate::scheme::Shown::default();
+        let mut clamped = 0;
+        for k in 0..n {
+            let finer = self.levels.get(k + 1).and_then(|l| l.zone_now());
+            let l = &mut self.levels[k];
+            clamped += l.solver.clamped_shifts;
+            l.solver.output_view(|s| {
+                let w = s.vorticity();
+                let p = &s.parts;
+                for (i, &wi) in w.iter().enumerate() {
+                    if p.passive(i) || finer.is_some_and(|z| z.contains(p.x[i])) {
+                        continue;
+                    }
+                    copy_fluid(p, i, &mut parts);
+                    let m = parts.len() - 1;
+                    parts.id[m] = m as u32;
+                    shown.vorticity.push(wi);
+                    shown.level.push(k as u8);
+                }
+            });
+        }
+        let s0 = &self.levels[0].solver;
+        let p0 = &s0.parts;
+        for i in p0.n_fluid..p0.len() {
+            parts.push(p0.kind[i], p0.x[i], p0.u[i], p0.rho[i], p0.p[i], p0.m[i]);
+            let m = parts.len() - 1;
+            parts.no_slip[m] = p0.no_slip[i];
+            parts.u_visc[m] = p0.u_visc[i];
+            parts.a_ghost[m] = p0.a_ghost[i];
+        }
+        let mut v = Solver::showing(s0.params.clone(), s0.domain, parts, shown);
+        v.t = s0.t;
+        v.step = s0.step;
+        v.dt = s0.dt;
+        v.dt_stable = s0.dt_stable;
+        v.dt_limit = s0.dt_limit;
+        v.clamped_shifts = clamped;
+        for (vol, (m, rho)) in v.vol.iter_mut().zip(v.parts.m.iter().zip(&v.parts.rho)) {
+            *vol = m / rho;
+        }
+        v
+    }
+
+    /// Fluid particles of every level (–).
+    pub fn n_fluid(&self) -> usize {
+        self.levels.iter().map(|l| l.solver.parts.n_fluid).sum()
     }
 
     /// Total mass of each level's fluid (kg per metre of span).

@@ -7,10 +7,70 @@ use crate::integrator::{self, BlowUp};
 use crate::output::checkpoint::LoopState;
 use crate::output::{self, Finish, Sample, Sink, Start};
 pub use crate::output::{Ending, Summary};
+use crate::refine::Hierarchy;
 use crate::scheme::Solver;
 use crate::setup;
 use std::path::PathBuf;
 use std::time::Instant;
+
+/// What a run steps: one solver, or the levels of a refined case (`[refinement]`).
+pub enum Stepper {
+    One(Box<Solver>),
+    Levels(Hierarchy),
+}
+
+impl Stepper {
+    /// The case's solver, or its levels (`refine::Hierarchy::new`).
+    pub fn build(case: &Case) -> Result<Stepper, String> {
+        match &case.refinement {
+            None => Ok(Stepper::One(Box::new(setup::build(case)))),
+            Some(r) => Hierarchy::new(case, &r.refinement()).map(Stepper::Levels),
+        }
+    }
+
+    /// The solver, or the coarsest level (its time and step count are the run's).
+    pub fn base(&self) -> &Solver {
+        match self {
+            Stepper::One(s) => s,
+            Stepper::Levels(h) => &h.levels[0].solver,
+        }
+    }
+
+    /// One step, never past `t_stop`.
+    pub fn step(&mut self, t_stop: f64) -> Result<(), BlowUp> {
+        match self {
+            Stepper::One(s) => integrator::step(s, t_stop),
+            Stepper::Levels(h) => h.step(t_stop),
+        }
+    }
+
+    /// Fluid particles stepped, passive ones included (–).
+    pub fn n_fluid(&self) -> usize {
+        match self {
+            Stepper::One(s) => s.parts.n_fluid,
+            Stepper::Levels(h) => h.n_fluid(),
+        }
+    }
+
+    /// `f` on the state as an output frame shows it: the solver with λ, the classes and the
+    /// normals at the current positions (`Solver::output_view`), or a refined run's view
+    /// (`Hierarchy::view`).
+    pub fn with_output<R>(&mut self, f: impl FnOnce(&Solver) -> R) -> R {
+        match self {
+            Stepper::One(s) => s.output_view(f),
+            Stepper::Levels(h) => f(&h.view()),
+        }
+    }
+
+    /// `f` on the state as the step left it (the classes its shifting used), or a refined run's
+    /// view.
+    pub fn with_state<R>(&mut self, f: impl FnOnce(&Solver) -> R) -> R {
+        match self {
+            Stepper::One(s) => f(s),
+            Stepper::Levels(h) => f(&h.view()),
+        }
+    }
+}
 
 /// Options of one run.
 #[derive(Debug, Clone)]
@@ -45,17 +105,20 @@ pub fn run_from(
     resume: Option<(Solver, LoopState)>,
 ) -> std::io::Result<Summary> {
     let resuming = resume.is_some();
-    let (mut solver, mut lp) = resume.unwrap_or_else(|| {
-        let s = setup::build(case);
-        let ke0 = diagnostics::kinetic_energy(&s);
-        (
-            s,
-            LoopState {
-                ke0,
-                ..Default::default()
-            },
-        )
-    });
+    let (mut st, mut lp) = match resume {
+        Some((s, lp)) => (Stepper::One(Box::new(s)), lp),
+        None => {
+            let mut st = Stepper::build(case).map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?;
+            let ke0 = st.with_state(diagnostics::kinetic_energy);
+            (
+                st,
+                LoopState {
+                    ke0,
+                    ..Default::default()
+                },
+            )
+        }
+    };
     let mut files = opts
         .out_dir
         .as_deref()
@@ -63,17 +126,19 @@ pub fn run_from(
     let n_files = files.len();
     let mut sinks: Vec<&mut Box<dyn Sink>> = files.iter_mut().chain(extra.iter_mut()).collect();
     let extras = diagnostics::Extras::of(case, lp.ke0);
-    for k in sinks.iter_mut() {
-        k.start(&Start {
-            case,
-            solver: &solver,
-            loop_state: &lp,
-        })?;
-    }
+    st.with_state(|solver| {
+        sinks.iter_mut().try_for_each(|k| {
+            k.start(&Start {
+                case,
+                solver,
+                loop_state: &lp,
+            })
+        })
+    })?;
     // An output time: the row, then every sink sees the solver with the frame's classes
     // (`Solver::output_view` puts the run's own back afterwards).
-    let sample = |s: &mut Solver, sinks: &mut [&mut Box<dyn Sink>], new: bool| -> std::io::Result<Vec<f64>> {
-        s.output_view(|s| {
+    let sample = |st: &mut Stepper, sinks: &mut [&mut Box<dyn Sink>], new: bool| -> std::io::Result<Vec<f64>> {
+        st.with_output(|s| {
             let row = diagnostics::sample_all(s, &extras);
             for k in sinks.iter_mut() {
                 k.sample(&Sample {
@@ -86,7 +151,7 @@ pub fn run_from(
             Ok(row)
         })
     };
-    let row = sample(&mut solver, &mut sinks, !resuming)?;
+    let row = sample(&mut st, &mut sinks, !resuming)?;
     if !resuming {
         lp.rows.push(row);
         lp.next_output = 1;
@@ -96,51 +161,55 @@ pub fn run_from(
     let start = Instant::now();
     let progress = Progress::new(opts.progress, t_end);
     let mut ending = Ending::Completed;
-    let steps0 = solver.step;
+    let steps0 = st.base().step;
     let live_every = case.output.live_every as u64;
-    while solver.t < t_end - eps {
+    while st.base().t < t_end - eps {
         if let Some(sig) = crate::signals::received() {
             ending = Ending::Interrupted(sig);
             break;
         }
-        if opts.max_steps.is_some_and(|m| solver.step >= m) {
+        if opts.max_steps.is_some_and(|m| st.base().step >= m) {
             break;
         }
         let t_out = (lp.next_output as f64 * every).min(t_end);
-        if let Err(BlowUp { step, t, id, what }) = integrator::step(&mut solver, t_out) {
+        if let Err(BlowUp { step, t, id, what }) = st.step(t_out) {
             ending = Ending::BlowUp(format!(
                 "numerical blow-up at step {step}, t = {t:.6e} s: particle {id} {what}"
             ));
             break;
         }
         if !case.bodies.is_empty() {
-            lp.body_rows.push(diagnostics::step_row(&solver));
+            lp.body_rows.push(diagnostics::step_row(st.base()));
         }
         // A failing output (disk full, EIO, a vanished directory) ends the run: the other sinks
-        // are still finished below, so run.json says how it ended.
-        let mut written = sinks.iter_mut().try_for_each(|k| k.step(&solver, &lp));
-        if written.is_ok() && solver.t >= t_out - eps {
-            written = sample(&mut solver, &mut sinks, true).and_then(|row| {
+        // are still finished below, so run.json says how it ended. `step` and `sampled` see the
+        // run's own solver (a refined run's coarsest level; its bodies and checkpoints are
+        // refused by `Case::validate`).
+        let mut written = sinks.iter_mut().try_for_each(|k| k.step(st.base(), &lp));
+        if written.is_ok() && st.base().t >= t_out - eps {
+            written = sample(&mut st, &mut sinks, true).and_then(|row| {
                 lp.rows.push(row);
                 lp.next_output += 1;
-                sinks.iter_mut().try_for_each(|k| k.sampled(&solver, &lp))
+                sinks.iter_mut().try_for_each(|k| k.sampled(st.base(), &lp))
             });
-        } else if written.is_ok() && live_every > 0 && solver.step.is_multiple_of(live_every) {
+        } else if written.is_ok() && live_every > 0 && st.base().step.is_multiple_of(live_every) {
             let wanted: Vec<bool> = sinks.iter_mut().map(|k| k.live_wanted()).collect();
             if wanted.contains(&true) {
                 // A live frame shows the step's own classes: no second surface pass.
-                let row = diagnostics::sample_all(&solver, &extras);
-                let frame = Sample {
-                    case,
-                    solver: &solver,
-                    row: &row,
-                    new: true,
-                };
-                written = sinks
-                    .iter_mut()
-                    .zip(&wanted)
-                    .filter(|(_, w)| **w)
-                    .try_for_each(|(k, _)| k.live(&frame));
+                written = st.with_state(|solver| {
+                    let row = diagnostics::sample_all(solver, &extras);
+                    let frame = Sample {
+                        case,
+                        solver,
+                        row: &row,
+                        new: true,
+                    };
+                    sinks
+                        .iter_mut()
+                        .zip(&wanted)
+                        .filter(|(_, w)| **w)
+                        .try_for_each(|(k, _)| k.live(&frame))
+                });
             }
         }
         if let Err(e) = written {
@@ -149,33 +218,39 @@ pub fn run_from(
         }
         let live = live_counts(&sinks);
         progress.update(
-            solver.t,
-            solver.step,
+            st.base().t,
+            st.base().step,
             start.elapsed().as_secs_f64(),
             live.map(|c| c.delivered),
         );
     }
     progress.finish();
     let wall = start.elapsed().as_secs_f64();
-    let n_fluid = solver.parts.n_fluid;
+    let n_fluid = st.n_fluid();
+    let steps = st.base().step;
     let mut summary = Summary {
         columns: diagnostics::columns_of(case),
         rows: lp.rows.clone(),
         ending,
-        steps: solver.step,
+        steps,
         n_fluid,
         wall_seconds: wall,
-        particle_steps_per_second: (solver.step - steps0) as f64 * n_fluid as f64 / wall.max(1e-12),
+        particle_steps_per_second: (steps - steps0) as f64 * n_fluid as f64 / wall.max(1e-12),
         live: None,
     };
     // Every sink is finished, even after one fails; the first error is returned. The viewers
     // go first, so that run.json holds their final counts.
     let mut result = Ok(());
     let (file_sinks, viewers) = sinks.split_at_mut(n_files);
+    let shown = match &mut st {
+        Stepper::One(_) => None,
+        Stepper::Levels(h) => Some(h.view()),
+    };
+    let solver = shown.as_ref().unwrap_or(st.base());
     for group in [viewers, file_sinks] {
         let end = Finish {
             case,
-            solver: &solver,
+            solver,
             summary: &summary,
             loop_state: &lp,
         };

@@ -71,6 +71,12 @@ const KEYS: &[&str] = &[
     "check[0].quantity",
     "check[0].curve",
     "name",
+    "refinement.boxes",
+    "refinement.boxes[0].min",
+    "refinement.boxes[0].max",
+    "refinement.overlap",
+    "refinement.gap",
+    "refinement.velocity",
 ];
 
 #[test]

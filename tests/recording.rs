@@ -292,3 +292,38 @@ fn a_recording_shows_where_each_probe_samples() {
         "the solver's y-up, as /walls"
     );
 }
+
+#[test]
+fn a_refined_recording_draws_each_particle_at_its_own_size_with_its_level() {
+    // cases/taylor_green_refined.toml: level 0 (Δx 0.02) outside the box, level 1 (Δx 0.01)
+    // inside it (docs/outputs.md, "A refined run"). Each point's radius is its level's Δx/2, and
+    // the per-particle values carry the level.
+    let dir = tmp("refined");
+    let rrd = dir.join("r.rrd");
+    let (s, frames) = record(
+        "cases/taylor_green_refined.toml",
+        &["time.t_end=0.02", "output.every=0.01"],
+        &rrd,
+        &dir,
+    );
+    assert_eq!(s.ending, run::Ending::Completed);
+    let d = deltafish::output::rerun::read::read(&rrd).unwrap();
+    let comps = d.components("/fluid/surface");
+    assert!(comps.iter().any(|c| c == "level"), "no level in {comps:?}");
+    for f in &frames {
+        let level = &f.fluid.level;
+        assert_eq!(level.len(), f.fluid.positions.len());
+        let radii = d.radii("/fluid/vorticity", f.step as i64).unwrap();
+        assert_eq!(radii.len(), level.len());
+        for (r, &k) in radii.iter().zip(level) {
+            assert_eq!(*r, [0.01f32, 0.005][k as usize], "radius of a level-{k} point");
+        }
+        // Level 1 is shown inside the box, level 0 outside it.
+        for (p, &k) in f.fluid.positions.iter().zip(level) {
+            let inside = (0.3..=0.7).contains(&p[0]) && (0.3..=0.7).contains(&p[1]);
+            assert_eq!(inside, k == 1, "a level-{k} point at {p:?}");
+        }
+        let fine = level.iter().filter(|&&k| k == 1).count();
+        assert!((fine as f64 / 1600.0 - 1.0).abs() < 0.05, "{fine} level-1 points");
+    }
+}

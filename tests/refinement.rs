@@ -86,21 +86,28 @@ fn tank(n: f64) -> (Case, Refinement) {
 fn refinement_checks_name_the_field_and_the_limit() {
     let (case, mut r) = tank(20.0);
     r.boxes = vec![zone([0.0, 0.12], [0.35, 0.32])];
-    let e = refine::check(&case, &r).unwrap_err();
+    let e = refine::check(&case, &r).unwrap_err().to_string();
     assert!(
         e.contains("refinement.boxes[0]") && e.contains("outside the domain"),
         "{e}"
     );
     r.boxes = vec![zone([0.2, 0.12], [0.1, 0.32])];
-    assert!(refine::check(&case, &r).unwrap_err().contains("lower corner"));
+    assert!(refine::check(&case, &r)
+        .unwrap_err()
+        .to_string()
+        .contains("lower corner"));
     r.boxes = vec![zone([0.15, 0.12], [0.35, 0.32])];
     r.overlap = 0.5;
     assert!(refine::check(&case, &r)
         .unwrap_err()
-        .contains("refinement.overlap = 0.5"));
+        .to_string()
+        .contains("`refinement.overlap` = 0.5"));
     r.overlap = 1.0;
     r.gap = 1.5;
-    assert!(refine::check(&case, &r).unwrap_err().contains("refinement.gap = 1.5"));
+    assert!(refine::check(&case, &r)
+        .unwrap_err()
+        .to_string()
+        .contains("`refinement.gap` = 1.5"));
 }
 
 /// Largest speed and largest |p − ρ0 g (H − y)| / (ρ0 g H) over the active particles of all
@@ -190,11 +197,18 @@ fn tg_error(s: &deltafish::scheme::Solver, tg: &deltafish::exact::TaylorGreen, s
 fn taylor_green_with_a_refinement_box_is_no_worse_than_the_uniform_coarse_run() {
     // PySPH's Taylor–Green at nx = 50 (Δx 0.02, h 0.04) with level 1 (Δx 0.01) in
     // [0.3, 0.7]², to t = 0.5 s, against the uniform coarse run (docs/validation/refinement.md).
+    // The refinement is cases/taylor_green_refined.toml's; the uniform run is that case without it.
     let t_end = 0.5;
-    let case = common::load("cases/taylor_green.toml", &[]);
+    let case = common::load("cases/taylor_green_refined.toml", &[]);
     let tg = setup::taylor_green(&case).unwrap();
     let b = zone([0.3, 0.3], [0.7, 0.7]);
-    let mut h = Hierarchy::new(&case, &Refinement::new(vec![b])).unwrap();
+    let r = case.refinement.as_ref().unwrap().refinement();
+    assert_eq!(r.boxes, vec![b]);
+    let mut h = Hierarchy::new(&case, &r).unwrap();
+    let case = Case {
+        refinement: None,
+        ..case
+    };
     let m0 = h.masses();
     let mut uc = setup::build(&case);
     while h.t() < t_end - 1e-12 {
@@ -236,6 +250,17 @@ fn taylor_green_with_a_refinement_box_is_no_worse_than_the_uniform_coarse_run() 
     assert!((m1[1] / m0[1] - 1.0).abs() < 0.03, "fine mass {} -> {}", m0[1], m1[1]);
     assert!(h.stats.created > 0 && h.stats.deleted > 0, "{:?}", h.stats);
     assert_eq!(h.stats.orphaned, 0);
+    // The series' errors (docs/outputs.md) over what a refined run shows (each place once, at
+    // its finest level, weighted by volume) against the uniform run's: measured l1 4.152e-3
+    // against 4.132e-3 (+0.5 %: l1 is mostly the decay's error, the same everywhere), p_l1
+    // 3.69e-2 against 3.88e-2, linf 7.0e-4 against 1.04e-3.
+    let shown = h.view();
+    let (linf_r, l1_r, p_r) = deltafish::diagnostics::taylor_green_errors(&shown, &tg);
+    let (linf_c, l1_c, p_c) = deltafish::diagnostics::taylor_green_errors(&uc, &tg);
+    println!("series: linf {linf_r:.3e} ({linf_c:.3e}), l1 {l1_r:.4e} ({l1_c:.4e}), p_l1 {p_r:.3e} ({p_c:.3e})");
+    assert!(l1_r < 1.01 * l1_c, "l1 {l1_r:.4e} against {l1_c:.4e}");
+    assert!(p_r < p_c, "p_l1 {p_r:.3e} against {p_c:.3e}");
+    assert!(linf_r < linf_c, "linf {linf_r:.3e} against {linf_c:.3e}");
 }
 
 #[test]

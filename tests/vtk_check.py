@@ -28,6 +28,18 @@ for pvd in sorted(f for f in os.listdir(d) if f.endswith(".pvd")):
             f["kinetic_energy"] = float((0.5 * arrays["mass"][fl] * sp).sum())
             f["mass"] = float(arrays["mass"][fl].sum())
             f["free_surface"] = int((arrays["class"][fl] == 2).sum())
+            if "level" in arrays:
+                # A refined run: particles per level, the finest level's bounding box, and how
+                # many coarser particles lie inside that box (each place is shown once).
+                lv = arrays["level"][fl]
+                p = pts[fl]
+                top = int(lv.max())
+                fine = p[lv == top]
+                lo, hi = fine.min(axis=0), fine.max(axis=0)
+                inside = (p[:, 0] > lo[0]) & (p[:, 0] < hi[0]) & (p[:, 1] > lo[1]) & (p[:, 1] < hi[1])
+                f["levels"] = [int((lv == k).sum()) for k in range(top + 1)]
+                f["finest_box"] = [[float(lo[0]), float(lo[1])], [float(hi[0]), float(hi[1])]]
+                f["coarser_in_finest_box"] = int((inside & (lv != top)).sum())
         else:
             f["mean_x"] = float(pts[:, 0].mean())
         frames.append(f)

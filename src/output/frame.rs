@@ -22,6 +22,9 @@ pub struct FluidFrame {
     pub speed: Vec<f32>,
     /// Outward normals of free- and near-surface particles: (origin, unit vector).
     pub normals: Vec<([f32; 2], [f32; 2])>,
+    /// Refinement level of each particle (0 the case's Δx, k at Δx/2^k); empty without
+    /// refinement.
+    pub level: Vec<u8>,
 }
 
 /// A body in one frame.
@@ -173,6 +176,7 @@ pub fn capture(s: &Solver, row: Vec<f64>, log: Vec<String>) -> Frame {
         class: Vec::with_capacity(nf),
         speed: Vec::with_capacity(nf),
         normals: Vec::new(),
+        level: Vec::new(),
     };
     for &i in &order {
         let x = s.parts.x[i];
@@ -186,6 +190,9 @@ pub fn capture(s: &Solver, row: Vec<f64>, log: Vec<String>) -> Frame {
         let n = s.parts.normal[i];
         if c != 0 && n.norm() > 0.0 {
             f.normals.push(([x.x as f32, x.y as f32], [n.x as f32, n.y as f32]));
+        }
+        if let Some(v) = &s.shown {
+            f.level.push(v.level[i]);
         }
     }
     let p32 = |x: crate::V2| [x.x as f32, x.y as f32];

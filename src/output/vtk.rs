@@ -155,7 +155,7 @@ impl VtkWriter {
         order.extend((nf..s.parts.len()).filter(|&i| s.parts.kind[i] == Kind::Wall));
         let p = &s.parts;
         let pts: Vec<[f64; 2]> = order.iter().map(|&i| [p.x[i].x, p.x[i].y]).collect();
-        let fields = vec![
+        let mut fields = vec![
             (
                 "velocity",
                 Field::Vector(order.iter().map(|&i| [p.u[i].x, p.u[i].y]).collect()),
@@ -172,6 +172,14 @@ impl VtkWriter {
             ("kind", Field::Int(order.iter().map(|&i| p.kind[i] as i32).collect())),
             ("id", Field::Int(order.iter().map(|&i| p.id[i] as i32).collect())),
         ];
+        if let Some(v) = &s.shown {
+            // A refined run: each particle's level (0 the case's Δx, k at Δx/2^k; walls 0).
+            let level = order
+                .iter()
+                .map(|&i| if i < nf { v.level[i] as i32 } else { 0 })
+                .collect();
+            fields.push(("level", Field::Int(level)));
+        }
         self.add("particles", s.t, polydata(&pts, &fields))?;
         for b in &s.bodies {
             let r: Vec<usize> = b.range().collect();

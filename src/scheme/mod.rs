@@ -132,6 +132,19 @@ pub struct Solver {
     pub(crate) body_faces_at_start: Vec<[[bool; 2]; 2]>,
     /// Work arrays kept between calls (their memory is reused, not reallocated).
     pub(crate) work: Work,
+    /// What a refined run's output view carries from its levels (`refine::Hierarchy::view`);
+    /// None for a solver that steps.
+    pub shown: Option<Shown>,
+}
+
+/// Per fluid particle of a refined run's output view, what each level computed at its own
+/// resolution (λ, the classes, L and the normals are in `parts` as their level left them).
+#[derive(Clone, Debug, Default)]
+pub struct Shown {
+    /// ω_z from the particle's own level (1/s).
+    pub vorticity: Vec<f64>,
+    /// Refinement level, 0 the case's own Δx, k at Δx/2^k (–).
+    pub level: Vec<u8>,
 }
 
 /// Per-particle outputs of the pair passes and the integrator's stage copies, kept so that
@@ -166,9 +179,29 @@ impl Solver {
 
     /// A solver whose particles include the ghosts of `bodies` (see `setup::particles_and_bodies`).
     pub fn with_bodies(params: Params, domain: Domain, parts: Particles, bodies: Vec<Body>) -> Self {
+        let mut s = Self::unplaced(params, domain, parts, bodies);
+        s.place_bodies(0.0);
+        s.body_faces_at_start = s.body_faces();
+        s.rebuild_neighbours(true);
+        // Classes (and λ, normals) of the initial state: the pressure term needs them.
+        s.surface(None);
+        s
+    }
+
+    /// A solver that only shows `parts` (a refined run's output view, `refine::Hierarchy::view`):
+    /// no neighbour list, the particles' λ, classes and normals kept as given, ω_z and the level
+    /// from `shown`. Not for stepping.
+    pub fn showing(params: Params, domain: Domain, parts: Particles, shown: Shown) -> Self {
+        let mut s = Self::unplaced(params, domain, parts, Vec::new());
+        s.shown = Some(shown);
+        s
+    }
+
+    /// The solver's fields at t = 0 round `parts`, before bodies are placed and neighbours built.
+    fn unplaced(params: Params, domain: Domain, parts: Particles, bodies: Vec<Body>) -> Self {
         let n = parts.len();
         let nf = parts.n_fluid;
-        let mut s = Solver {
+        Solver {
             params,
             domain,
             parts,
@@ -190,13 +223,8 @@ impl Solver {
             ghost_s: Vec::new(),
             body_faces_at_start: Vec::new(),
             work: Work::default(),
-        };
-        s.place_bodies(0.0);
-        s.body_faces_at_start = s.body_faces();
-        s.rebuild_neighbours(true);
-        // Classes (and λ, normals) of the initial state: the pressure term needs them.
-        s.surface(None);
-        s
+            shown: None,
+        }
     }
 
     /// Replace the particles (refinement creates and deletes them): the work arrays follow the
@@ -613,6 +641,9 @@ impl Solver {
 
     /// Vorticity ω_z of the fluid (1/s); call after `surface` so L is current.
     pub fn vorticity(&self) -> Vec<f64> {
+        if let Some(v) = &self.shown {
+            return v.vorticity.clone();
+        }
         let mut w = vec![0.0; self.parts.n_fluid];
         let pass = VorticityPass {
             ctx: self.ctx(),

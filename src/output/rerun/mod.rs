@@ -724,12 +724,17 @@ pub fn blueprint(columns: &[Column], open_side: bool) -> rerun::blueprint::Bluep
 fn values(frame: &Frame) -> rerun::AnyValues {
     let f = &frame.fluid;
     let arr = |v: &[f32]| -> ArrayRef { Arc::new(Float32Array::from(v.to_vec())) };
-    rerun::AnyValues::default()
+    let v = rerun::AnyValues::default()
         .with_component_from_data("pressure", arr(&f.pressure))
         .with_component_from_data("vorticity", arr(&f.vorticity))
         .with_component_from_data("lambda", arr(&f.lambda))
         .with_component_from_data("class", Arc::new(UInt8Array::from(f.class.clone())) as ArrayRef)
-        .with_component_from_data("speed", arr(&f.speed))
+        .with_component_from_data("speed", arr(&f.speed));
+    if f.level.is_empty() {
+        v
+    } else {
+        v.with_component_from_data("level", Arc::new(UInt8Array::from(f.level.clone())) as ArrayRef)
+    }
 }
 
 /// Log one frame. `lean` (the live stream): the per-particle values go with the surface view's
@@ -739,6 +744,12 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
     rec.set_duration_secs("sim_time", frame.t);
     let f = &frame.fluid;
     let r = info.dx / 2.0;
+    // Each particle at its own size: Δx/2 of its refinement level (one radius for all without).
+    let radii: Vec<f32> = if f.level.is_empty() {
+        vec![r]
+    } else {
+        f.level.iter().map(|&k| r / f32::powi(2.0, k as i32)).collect()
+    };
     let pos = || f.positions.iter().copied();
     let vals = values(frame);
     let wmax = info.vorticity_max;
@@ -749,7 +760,7 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
     rec.log(
         "fluid/vorticity",
         &rerun::Points2D::new(pos())
-            .with_radii([r])
+            .with_radii(radii.iter().copied())
             .with_colors(f.vorticity.iter().map(|&w| vort_colour(w))),
     )
     .ok();
@@ -760,7 +771,7 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
     rec.log(
         "fluid/pressure",
         &rerun::Points2D::new(pos())
-            .with_radii([r])
+            .with_radii(radii.iter().copied())
             .with_colors(f.pressure.iter().map(|&p| {
                 let c = sequential(p, p0, p1);
                 rerun::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3])
@@ -773,7 +784,7 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
     rec.log(
         "fluid/surface",
         &rerun::Points2D::new(pos())
-            .with_radii([r])
+            .with_radii(radii.iter().copied())
             .with_class_ids(f.class.iter().map(|&c| c as u16)),
     )
     .ok();

@@ -165,18 +165,49 @@ impl Decoded {
     /// Positions of a Points2D entity at one step.
     pub fn positions(&self, entity: &str, step: i64) -> Option<Vec<[f32; 2]>> {
         let ident = rerun::Points2D::descriptor_positions().component;
+        self.at_step::<rerun::components::Position2D, _>(entity, step, ident, |p| [p.x(), p.y()])
+    }
+
+    /// Radii of a Points2D entity at one step (one for all, or one per point).
+    pub fn radii(&self, entity: &str, step: i64) -> Option<Vec<f32>> {
+        let ident = rerun::Points2D::descriptor_radii().component;
+        self.at_step::<rerun::components::Radius, _>(entity, step, ident, |r| r.0 .0)
+    }
+
+    /// The values of one component of an entity at one step, each mapped by `f`.
+    fn at_step<C: rerun::Component, T>(
+        &self,
+        entity: &str,
+        step: i64,
+        ident: rerun::ComponentIdentifier,
+        f: impl Fn(&C) -> T,
+    ) -> Option<Vec<T>> {
         for c in self.chunks.iter().filter(|c| c.entity_path().to_string() == entity) {
             let Some(col) = c.timelines().get(&"step".into()) else {
                 continue;
             };
             let times = col.times_raw();
-            for (row, item) in c.iter_component::<rerun::components::Position2D>(ident).enumerate() {
+            for (row, item) in c.iter_component::<C>(ident).enumerate() {
                 if times.get(row) == Some(&step) && !item.is_empty() {
-                    return Some(item.iter().map(|p| [p.x(), p.y()]).collect());
+                    return Some(item.iter().map(&f).collect());
                 }
             }
         }
         None
+    }
+
+    /// The components logged at a path, by name ("pressure", "Points2D:positions", …).
+    pub fn components(&self, entity: &str) -> BTreeSet<String> {
+        self.chunks
+            .iter()
+            .filter(|c| c.entity_path().to_string() == entity)
+            .flat_map(|c| {
+                c.components()
+                    .component_descriptors()
+                    .map(|d| d.component.to_string())
+                    .collect::<Vec<_>>()
+            })
+            .collect()
     }
 
     /// Summary: entity → (archetypes, number of steps logged, static?).
