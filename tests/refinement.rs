@@ -4,7 +4,6 @@
 
 use deltafish::case::Case;
 use deltafish::kernel::WendlandC2;
-use deltafish::particles::Role;
 use deltafish::refine::{self, Fill, Hierarchy, Refinement, Zone};
 use deltafish::{integrator, setup, V2};
 
@@ -113,18 +112,23 @@ fn refinement_checks_name_the_field_and_the_limit() {
 /// Largest speed and largest |p − ρ0 g (H − y)| / (ρ0 g H) over the active particles of all
 /// levels in `region`.
 fn tank_state(h: &Hierarchy, depth: f64, region: Zone) -> (f64, f64) {
+    h.levels
+        .iter()
+        .map(|l| solver_state(&l.solver, depth, region))
+        .fold((0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)))
+}
+
+/// `tank_state` of one solver's active particles.
+fn solver_state(s: &deltafish::scheme::Solver, depth: f64, region: Zone) -> (f64, f64) {
     let (mut umax, mut perr) = (0.0f64, 0.0f64);
-    for l in &h.levels {
-        let s = &l.solver;
-        let p = &s.parts;
-        let rg = s.params.eos.rho0 * 9.81;
-        for i in 0..p.n_fluid {
-            if p.role[i] != Role::Active || !region.contains(p.x[i]) {
-                continue;
-            }
-            umax = umax.max(p.u[i].norm());
-            perr = perr.max(((p.p[i] - rg * (depth - p.x[i].y)) / (rg * depth)).abs());
+    let p = &s.parts;
+    let rg = s.params.eos.rho0 * 9.81;
+    for i in 0..p.n_fluid {
+        if p.passive(i) || !region.contains(p.x[i]) {
+            continue;
         }
+        umax = umax.max(p.u[i].norm());
+        perr = perr.max(((p.p[i] - rg * (depth - p.x[i].y)) / (rg * depth)).abs());
     }
     (umax, perr)
 }
@@ -328,4 +332,67 @@ fn a_box_moving_through_a_hydrostatic_tank_leaves_it_still() {
     assert!(hi - lo <= 60, "fine counts {counts:?}");
     assert!(h.stats.created > 0 && h.stats.deleted > 0);
     assert_eq!(h.stats.orphaned, 0);
+}
+
+#[test]
+fn a_level_boundary_across_the_free_surface_keeps_the_tank_still() {
+    // The tank at H/Δx 25, 0.9 m tall so that a box can cross the surface (y = 0.5 m) with room
+    // for its band above: level 1 in [0.16, 0.34] × [0.38, 0.62] m, so the level boundary meets
+    // the free surface at x = 0.16 and 0.34 m. Over 1 s, the largest speed where the levels meet
+    // (the box and its band) against the uniform tank's in the same place, and the largest over
+    // the whole tank (the uniform tank's own is at its surface corners by the walls).
+    let case = common::load(
+        "cases/hydrostatic.toml",
+        &["discretisation.dx=0.02", "time.t_end=1.0", "domain.max=[0.5, 0.9]"],
+    );
+    let b = zone([0.16, 0.38], [0.34, 0.62]);
+    let mut h = Hierarchy::new(&case, &Refinement::new(vec![b])).unwrap();
+    let m0 = h.masses();
+    let scale = (9.81f64 * 0.5).sqrt();
+    let region = b.grown(0.07);
+    let everywhere = zone([0.0, 0.0], [0.5, 0.9]);
+    let mut uc = setup::build(&case);
+    let (mut worst, mut worst_u, mut worst_all, mut worst_all_u) = ((0.0f64, 0.0f64), (0.0f64, 0.0f64), 0.0f64, 0.0f64);
+    let mut top = 0.0f64;
+    for k in 1..=10 {
+        let t = 0.1 * k as f64;
+        while h.t() < t - 1e-12 {
+            h.step(t).unwrap();
+        }
+        while uc.t < t - 1e-12 {
+            integrator::step(&mut uc, t).unwrap();
+        }
+        let (u, p) = tank_state(&h, 0.5, region);
+        let (uu, pu) = solver_state(&uc, 0.5, region);
+        worst = (worst.0.max(u / scale), worst.1.max(p));
+        worst_u = (worst_u.0.max(uu / scale), worst_u.1.max(pu));
+        worst_all = worst_all.max(tank_state(&h, 0.5, everywhere).0 / scale);
+        worst_all_u = worst_all_u.max(solver_state(&uc, 0.5, everywhere).0 / scale);
+        for l in &h.levels {
+            let p = &l.solver.parts;
+            top = (0..p.n_fluid).map(|i| p.x[i].y).fold(top, f64::max);
+        }
+    }
+    let m1 = h.masses();
+    println!(
+        "where the levels meet: max |u| {:.3} % of √(gH) (uniform {:.3} %), max |p − ρ0 g d| {:.3} % of ρ0 g H (uniform {:.3} %); whole tank {:.3} % (uniform {:.3} %); highest particle {top:.4} m; masses {m0:?} -> {m1:?}, {:?}",
+        100.0 * worst.0,
+        100.0 * worst_u.0,
+        100.0 * worst.1,
+        100.0 * worst_u.1,
+        100.0 * worst_all,
+        100.0 * worst_all_u,
+        h.stats
+    );
+    // Measured: 3.80 % against the uniform 2.16 % where the levels meet, p 5.08 % against
+    // 2.53 %: the targets (1 % and 2 %) are not met here, and these bounds are looser
+    // than them (docs/validation/refinement.md, "A level boundary across the free surface").
+    // What holds: refinement adds no speed beyond the uniform tank's own worst (8.23 %, at its
+    // surface corners), and no particle leaves the water: the highest stays within one coarse
+    // Δx of the still surface (measured 0.5161 m; a passive particle out of the other level's
+    // reach that kept its velocity flew to 0.540 m).
+    assert!(worst.0 < worst_all_u, "{:.3} % where the levels meet", 100.0 * worst.0);
+    assert!(worst.1 < 0.06, "max |p − ρ0 g d| {:.3} % of ρ0 g H", 100.0 * worst.1);
+    assert!(top < 0.52, "a particle at y = {top:.4} m");
+    assert_eq!(m1[0], m0[0]);
 }
