@@ -1023,6 +1023,10 @@ pub enum CheckKind {
     /// interpolated linearly there. A code-to-code comparison: a row outside the curve's span
     /// fails the check.
     MeanAbsDifference,
+    /// The column's time mean over `window` (s), within [min, max]: each row inside the window
+    /// weighted by the time it stands for (half the interval to each neighbour), with no
+    /// scaling. For a quantity that rings about its mean, sample it several times a period.
+    WindowMean,
 }
 
 /// One comparison of `deltafish check`.
@@ -1031,7 +1035,8 @@ pub enum CheckKind {
 pub struct CheckCfg {
     /// Column of series.csv (without unit), e.g. `linf`.
     pub quantity: String,
-    /// `value` (default), `peak_time`, `peak_value`, `curve` or `mean_abs_difference`.
+    /// `value` (default), `peak_time`, `peak_value`, `curve`, `mean_abs_difference` or
+    /// `window_mean`.
     #[serde(default)]
     pub kind: CheckKind,
     /// [t0, t1] searched for a peak (s), or compared by `mean_abs_difference` (in the scaled

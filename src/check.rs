@@ -139,6 +139,22 @@ pub fn mean_abs_difference(rows: &[Vec<f64>], k: usize, c: &CheckCfg, curve: &[(
     (n > 0).then(|| sum / n as f64)
 }
 
+/// The time mean of column k over the rows with t in [a, b], each weighted by half the
+/// interval to each neighbour inside the window; None with fewer than two rows there.
+pub fn window_mean(rows: &[Vec<f64>], k: usize, [a, b]: [f64; 2]) -> Option<f64> {
+    let sel: Vec<&Vec<f64>> = rows.iter().filter(|r| r[0] >= a && r[0] <= b).collect();
+    if sel.len() < 2 {
+        return None;
+    }
+    let (mut sum, mut span) = (0.0, 0.0);
+    for w in sel.windows(2) {
+        let dt = w[1][0] - w[0][0];
+        sum += 0.5 * dt * (w[0][k] + w[1][k]);
+        span += dt;
+    }
+    (span > 0.0).then(|| sum / span)
+}
+
 /// Linear interpolation of column k at time t; None outside the series.
 pub fn interpolate(rows: &[Vec<f64>], k: usize, t: f64) -> Option<f64> {
     let j = rows.iter().position(|r| r[0] >= t)?;
@@ -216,6 +232,10 @@ pub fn evaluate(case: &Case, case_dir: &Path, s: &Summary) -> Vec<Outcome> {
                     });
                     (format!("max rel. error vs {name}"), v)
                 }
+                (CheckKind::WindowMean, Some(k)) => {
+                    let w = c.window.unwrap_or([0.0, f64::INFINITY]);
+                    (format!("mean over [{}, {}] s", w[0], w[1]), window_mean(&s.rows, k, w))
+                }
                 (CheckKind::MeanAbsDifference, Some(k)) => {
                     let (name, curve) = reference_curve(case_dir, c);
                     let v = curve.and_then(|curve| mean_abs_difference(&s.rows, k, c, &curve));
@@ -243,6 +263,18 @@ mod tests {
 
     fn check(toml: &str) -> CheckCfg {
         toml::from_str(toml).unwrap()
+    }
+
+    #[test]
+    fn a_window_mean_weights_each_row_by_the_time_it_stands_for() {
+        // y = t on unevenly spaced rows: the time mean over [1, 3] is 2 whatever the spacing
+        // (the trapezoid rule is exact for a linear function); a plain mean of the rows there is 1.52.
+        let rows: Vec<Vec<f64>> = [0.5, 1.0, 1.1, 1.2, 1.3, 3.0, 4.0]
+            .iter()
+            .map(|&t| vec![t, t])
+            .collect();
+        assert!((window_mean(&rows, 1, [1.0, 3.0]).unwrap() - 2.0).abs() < 1e-12);
+        assert_eq!(window_mean(&rows, 1, [3.5, 3.9]), None);
     }
 
     #[test]

@@ -643,32 +643,6 @@ fn a_fish_free_to_recoil_swims_with_a_bounded_yaw() {
 }
 
 #[test]
-fn a_still_foil_feels_its_buoyancy_and_no_sideways_force() {
-    // foil_still.toml at its default L/Δx = 50 (closed tank, so no sloshing rocks the force): the
-    // Δt-weighted mean force over 1.5–3 s. Issue 5: Fy within 3 % of ρ0 g A, |Fx| < 1 % of it.
-    // Measured: Fy/(ρ0 g A) = 1.011, Fx/(ρ0 g A) = 0.0007 (docs/validation/walls.md). The window
-    // leaves out the start-up transient, whose mean is sensitive to round-off: over 0.5–1.5 s a
-    // change of the viscous term's rounding alone moved it from 1.020 to 1.051; over 1.5–3 s
-    // the two roundings give 1.019 and 1.011.
-    let case = load("cases/foil_still.toml", &[]);
-    let dir = std::env::temp_dir().join(format!("deltafish-buoyancy-{}", std::process::id()));
-    let opts = deltafish::run::Options {
-        out_dir: Some(dir.clone()),
-        progress: false,
-        max_steps: None,
-    };
-    let s = deltafish::run::run(&case, &opts).unwrap();
-    assert_eq!(s.ending, deltafish::run::Ending::Completed);
-    let fy = window_mean(&dir, "body.foil.fy", 1.5, f64::INFINITY);
-    let fx = window_mean(&dir, "body.foil.fx", 1.5, f64::INFINITY);
-    let b = 1000.0 * 9.81 * 0.08221 * 0.37 * 0.37;
-    eprintln!("Fy/(ρ0 g A) = {:.4}, Fx/(ρ0 g A) = {:.4}", fy / b, fx / b);
-    assert!((fy / b - 1.0).abs() < 0.03, "buoyancy {:.4} of ρ0 g A", fy / b);
-    assert!((fx / b).abs() < 0.01, "sideways force {:.4} of ρ0 g A", fx / b);
-    std::fs::remove_dir_all(&dir).ok();
-}
-
-#[test]
 fn the_implicit_coupling_jacobian_is_the_force_s_derivative() {
     // K = ∂[Fx, Fy, T]/∂[a_x, a_y, α] from the ghost–fluid pairs (`Body::jac`) against central
     // differences of the force with the body's placed acceleration moved by ±δ, after 20 steps of
