@@ -917,7 +917,8 @@ impl Default for InitialCfg {
 /// and all of them step at the finest level's Δt. The outputs show each place once, at its
 /// finest level, with the level as a field (docs/outputs.md, "A refined run"). Each box, with its
 /// band and the coarse support, must lie inside the domain, clear of walls and the absorbing
-/// layer, at t = 0 and at t_end; not yet with bodies or checkpoints.
+/// layer, at t = 0 and at t_end; not yet with bodies or checkpoints. A box that meets a free
+/// surface is not handled yet (not refused: keep boxes under water; docs/validation/refinement.md).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RefinementCfg {

@@ -106,8 +106,8 @@ pub struct RefineStats {
     /// Passive particles filled by Shepard's zeroth-order sum because the MLS matrix was
     /// ill-conditioned.
     pub shepard: u64,
-    /// Passive particles with too little of the other level in reach (Σ V W < 0.05), made
-    /// active for the rest of the step (per stage and particle).
+    /// Passive particles with too little of the other level in reach (Σ V W < 0.05), which kept
+    /// their values.
     pub orphaned: u64,
 }
 
@@ -476,13 +476,7 @@ impl Hierarchy {
                             self.stats.shepard += 1;
                         }
                     }
-                    None => {
-                        // No fluid of the other level in reach (a shadow particle above the
-                        // finer level's free surface, a band particle beyond the coarser
-                        // level's): its own level integrates it until the roles are next set.
-                        p.role[i] = Role::Active;
-                        self.stats.orphaned += 1;
-                    }
+                    None => self.stats.orphaned += 1,
                 }
             }
         }
