@@ -198,13 +198,21 @@ fn the_particle_budget_is_raised_only_by_whoever_runs_it() {
     assert!(err.contains("budget of 50000"), "{err}");
     let (code, err) = deltafish_limited(&["explain", "cases/fish.toml", "--set", "discretisation.dx=0.0074"]);
     assert_eq!(code, Some(0), "{err}");
-    // The estimate bounds the built count from above, within a factor 1.5, for every case.
+    // The estimate bounds the built count from above, within a factor 1.5, for every case (a
+    // refined case's every level).
     for entry in std::fs::read_dir("cases").unwrap() {
         let path = entry.unwrap().path();
         let case = deltafish::setup::load(&path, &[]).unwrap();
-        let (parts, _) = deltafish::setup::particles_and_bodies(&case);
+        let n = match &case.refinement {
+            None => deltafish::setup::particles_and_bodies(&case).0.len(),
+            Some(r) => deltafish::refine::Hierarchy::new(&case, &r.refinement())
+                .unwrap()
+                .levels
+                .iter()
+                .map(|l| l.solver.parts.len())
+                .sum(),
+        } as f64;
         let est = case.particle_estimate();
-        let n = parts.len() as f64;
         assert!(
             est >= n && est <= 1.5 * n,
             "{}: estimate {est} against {n} built",
