@@ -107,17 +107,10 @@ pub fn run_from(
     let resuming = resume.is_some();
     let (mut st, mut lp) = match resume {
         Some((s, lp)) => (Stepper::One(Box::new(s)), lp),
-        None => {
-            let mut st = Stepper::build(case).map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?;
-            let ke0 = st.with_state(diagnostics::kinetic_energy);
-            (
-                st,
-                LoopState {
-                    ke0,
-                    ..Default::default()
-                },
-            )
-        }
+        None => (
+            Stepper::build(case).map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?,
+            LoopState::default(),
+        ),
     };
     let mut files = opts
         .out_dir
@@ -125,8 +118,12 @@ pub fn run_from(
         .map_or_else(Vec::new, |dir| output::sinks_for(case, dir));
     let n_files = files.len();
     let mut sinks: Vec<&mut Box<dyn Sink>> = files.iter_mut().chain(extra.iter_mut()).collect();
-    let extras = diagnostics::Extras::of(case, lp.ke0);
+    // One look at the starting state (a refined run's view is built once): KE(0) for a new run,
+    // then every sink's start.
     st.with_state(|solver| {
+        if !resuming {
+            lp.ke0 = diagnostics::kinetic_energy(solver);
+        }
         sinks.iter_mut().try_for_each(|k| {
             k.start(&Start {
                 case,
@@ -135,6 +132,7 @@ pub fn run_from(
             })
         })
     })?;
+    let extras = diagnostics::Extras::of(case, lp.ke0);
     // An output time: the row, then every sink sees the solver with the frame's classes
     // (`Solver::output_view` puts the run's own back afterwards).
     let sample = |st: &mut Stepper, sinks: &mut [&mut Box<dyn Sink>], new: bool| -> std::io::Result<Vec<f64>> {

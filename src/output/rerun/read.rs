@@ -132,13 +132,18 @@ impl Decoded {
 
     /// Archetypes logged at a path (e.g. "rerun.archetypes.Points2D").
     pub fn archetypes(&self, entity: &str) -> BTreeSet<String> {
+        self.descriptors(entity, |d| d.archetype.map(|a| a.to_string()))
+    }
+
+    /// What `f` takes from each component descriptor logged at a path.
+    fn descriptors(&self, entity: &str, f: impl Fn(&rerun::ComponentDescriptor) -> Option<String>) -> BTreeSet<String> {
         self.chunks
             .iter()
             .filter(|c| c.entity_path().to_string() == entity)
             .flat_map(|c| {
                 c.components()
                     .component_descriptors()
-                    .filter_map(|d| d.archetype.map(|a| a.to_string()))
+                    .filter_map(&f)
                     .collect::<Vec<_>>()
             })
             .collect()
@@ -198,16 +203,7 @@ impl Decoded {
 
     /// The components logged at a path, by name ("pressure", "Points2D:positions", …).
     pub fn components(&self, entity: &str) -> BTreeSet<String> {
-        self.chunks
-            .iter()
-            .filter(|c| c.entity_path().to_string() == entity)
-            .flat_map(|c| {
-                c.components()
-                    .component_descriptors()
-                    .map(|d| d.component.to_string())
-                    .collect::<Vec<_>>()
-            })
-            .collect()
+        self.descriptors(entity, |d| Some(d.component.to_string()))
     }
 
     /// Summary: entity → (archetypes, number of steps logged, static?).
