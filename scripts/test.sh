@@ -13,7 +13,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$PWD
 env_dir=$root/target/test-env
-rerun_version=$(sed -n 's/^rerun = { version = "=\([0-9.]*\)".*/\1/p' Cargo.toml)
+rerun_version=$(sed -n 's/^re_sdk = { version = "=\([0-9.]*\)".*/\1/p' Cargo.toml)
 vtk_version=9.7.1
 want="rerun-sdk==$rerun_version vtk==$vtk_version"
 

@@ -9,12 +9,22 @@
 
 pub mod read;
 
+/// The Rerun SDK under one name: `re_sdk` with the archetypes and components of `re_sdk_types`,
+/// as the `rerun` crate re-exports them.
+pub(crate) mod rr {
+    pub use re_sdk::*;
+    pub use re_sdk_types::archetypes::*;
+    pub use re_sdk_types::components::{self, Color, MediaType, TextLogLevel};
+    pub use re_sdk_types::datatypes::Rgba32;
+    pub use re_sdk_types::AnyValues;
+}
+
 use crate::diagnostics::Column;
 use crate::output::frame::{self, Frame, RunInfo};
 use crate::output::{Finish, Sample, Sink};
 use crossbeam_channel::{bounded, Receiver, Sender, TrySendError};
-use rerun::external::arrow::array::{ArrayRef, Float32Array, UInt8Array};
-use rerun::{RecordingStream, RecordingStreamBuilder};
+use rr::external::arrow::array::{ArrayRef, Float32Array, UInt8Array};
+use rr::{RecordingStream, RecordingStreamBuilder};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -23,7 +33,7 @@ use std::time::Duration;
 
 /// The Rerun version deltafish is built with; the viewer must match it.
 pub fn sdk_version() -> String {
-    rerun::build_info().version.to_string()
+    rr::build_info().version.to_string()
 }
 
 /// Where the live stream goes.
@@ -135,7 +145,7 @@ impl RerunSink {
                     b.spawn().map_err(|e| format!("cannot start the viewer: {e}"))?
                 }
                 Live::Connect(url) => {
-                    let url = url.unwrap_or_else(|| rerun::DEFAULT_CONNECT_URL.to_string());
+                    let url = url.unwrap_or_else(|| rr::DEFAULT_CONNECT_URL.to_string());
                     b.connect_grpc_opts(url.clone())
                         .map_err(|e| format!("cannot connect to the viewer at {url}: {e}"))?
                 }
@@ -382,11 +392,11 @@ fn logger(
                         if n > reported {
                             rec.log(
                                 "log",
-                                &rerun::TextLog::new(format!(
+                                &rr::TextLog::new(format!(
                                     "live stream: the viewer could not keep up, {} frame(s) dropped ({n} so far); the .rrd recording has them all",
                                     n - reported
                                 ))
-                                .with_level(rerun::TextLogLevel::WARN),
+                                .with_level(rr::TextLogLevel::WARN),
                             )
                             .ok();
                             reported = n;
@@ -397,7 +407,7 @@ fn logger(
             Msg::Finish(ending) => {
                 rec.log(
                     "log",
-                    &rerun::TextLog::new(format!("run ended: {ending}")).with_level(rerun::TextLogLevel::INFO),
+                    &rr::TextLog::new(format!("run ended: {ending}")).with_level(rr::TextLogLevel::INFO),
                 )
                 .ok();
                 break;
@@ -455,37 +465,36 @@ fn log_static(rec: &RecordingStream, info: &RunInfo) {
     // Rerun's 2-D views have y pointing down; the solver's y points up (gravity is −y). Flip each
     // spatial subtree once (a transform at the root is ignored), so positions stay the solver's.
     for root in ["fluid", "walls", "bodies", "probes", "follow"] {
-        rec.log_static(root, &rerun::Transform3D::from_scale([1.0, -1.0, 1.0]))
+        rec.log_static(root, &rr::Transform3D::from_scale([1.0, -1.0, 1.0]))
             .ok();
     }
     rec.log_static(
         "case",
-        &rerun::TextDocument::new(format!("```toml\n{}\n```", info.case_toml))
-            .with_media_type(rerun::MediaType::markdown()),
+        &rr::TextDocument::new(format!("```toml\n{}\n```", info.case_toml)).with_media_type(rr::MediaType::markdown()),
     )
     .ok();
-    let ctx = rerun::AnnotationContext::new([
+    let ctx = rr::AnnotationContext::new([
         (
             0u16,
             "interior",
-            rerun::Rgba32::from_rgb(CLASS_COLOURS[0][0], CLASS_COLOURS[0][1], CLASS_COLOURS[0][2]),
+            rr::Rgba32::from_rgb(CLASS_COLOURS[0][0], CLASS_COLOURS[0][1], CLASS_COLOURS[0][2]),
         ),
         (
             1u16,
             "near_surface",
-            rerun::Rgba32::from_rgb(CLASS_COLOURS[1][0], CLASS_COLOURS[1][1], CLASS_COLOURS[1][2]),
+            rr::Rgba32::from_rgb(CLASS_COLOURS[1][0], CLASS_COLOURS[1][1], CLASS_COLOURS[1][2]),
         ),
         (
             2u16,
             "free_surface",
-            rerun::Rgba32::from_rgb(CLASS_COLOURS[2][0], CLASS_COLOURS[2][1], CLASS_COLOURS[2][2]),
+            rr::Rgba32::from_rgb(CLASS_COLOURS[2][0], CLASS_COLOURS[2][1], CLASS_COLOURS[2][2]),
         ),
     ]);
     rec.log_static("fluid/surface", &ctx).ok();
     rec.log_static("follow", &ctx).ok();
     rec.log_static(
         "fluid/legend",
-        &rerun::TextDocument::new(format!(
+        &rr::TextDocument::new(format!(
             "# Colour ranges (fixed for the run)\n\n\
              * `/fluid/vorticity`: ω_z on blue–white–red, **−{w:.4e} … +{w:.4e} 1/s**\n\
              * `/fluid/pressure`: p on a viridis map, **{p0:.4e} … {p1:.4e} Pa**\n\
@@ -496,15 +505,15 @@ fn log_static(rec: &RecordingStream, info: &RunInfo) {
             p1 = info.pressure_range[1],
             r = info.dx / 2.0
         ))
-        .with_media_type(rerun::MediaType::markdown()),
+        .with_media_type(rr::MediaType::markdown()),
     )
     .ok();
     if !info.walls.is_empty() {
         rec.log_static(
             "walls",
-            &rerun::Points2D::new(info.walls.iter().copied())
+            &rr::Points2D::new(info.walls.iter().copied())
                 .with_radii([info.dx / 2.0])
-                .with_colors([rerun::Color::from_rgb(90, 90, 90)]),
+                .with_colors([rr::Color::from_rgb(90, 90, 90)]),
         )
         .ok();
     }
@@ -512,11 +521,11 @@ fn log_static(rec: &RecordingStream, info: &RunInfo) {
     // sit close together on a wall and labels hide the flow there), the entity path names it.
     for (name, pts) in &info.probes {
         let path = format!("probes/{name}");
-        let colour = rerun::Color::from_rgb(230, 0, 200);
+        let colour = rr::Color::from_rgb(230, 0, 200);
         if pts.len() > 1 {
             rec.log_static(
                 path.as_str(),
-                &rerun::LineStrips2D::new([pts.clone()])
+                &rr::LineStrips2D::new([pts.clone()])
                     .with_radii([info.dx])
                     .with_colors([colour])
                     .with_draw_order(100.0),
@@ -525,7 +534,7 @@ fn log_static(rec: &RecordingStream, info: &RunInfo) {
         } else {
             rec.log_static(
                 path.as_str(),
-                &rerun::Points2D::new(pts.iter().copied())
+                &rr::Points2D::new(pts.iter().copied())
                     .with_radii([1.5 * info.dx])
                     .with_colors([colour])
                     .with_draw_order(100.0),
@@ -534,7 +543,7 @@ fn log_static(rec: &RecordingStream, info: &RunInfo) {
         }
     }
     blueprint(&info.columns, info.open_side)
-        .send(rec, rerun::blueprint::BlueprintActivation::default())
+        .send(rec, rr::blueprint::BlueprintActivation::default())
         .ok();
 }
 
@@ -647,9 +656,9 @@ pub fn plot_views(columns: &[Column]) -> (Vec<PlotView>, Vec<(String, Vec<PlotVi
 /// a view following each body; below, the series views in tabs (each body's, then the run's)
 /// beside the legend. Where the fluid has an open side (`RunInfo::open_side`) each body has a
 /// second following view, of the λ classes and the normals.
-pub fn blueprint(columns: &[Column], open_side: bool) -> rerun::blueprint::Blueprint {
-    use rerun::blueprint::components::PanelState;
-    use rerun::blueprint::{
+pub fn blueprint(columns: &[Column], open_side: bool) -> rr::blueprint::Blueprint {
+    use rr::blueprint::components::PanelState;
+    use rr::blueprint::{
         Blueprint, BlueprintPanel, ContainerLike, Grid, Horizontal, SelectionPanel, Spatial2DView, Tabs,
         TextDocumentView, TimePanel, TimeSeriesView, Vertical,
     };
@@ -721,10 +730,10 @@ pub fn blueprint(columns: &[Column], open_side: bool) -> rerun::blueprint::Bluep
     )
 }
 
-fn values(frame: &Frame) -> rerun::AnyValues {
+fn values(frame: &Frame) -> rr::AnyValues {
     let f = &frame.fluid;
     let arr = |v: &[f32]| -> ArrayRef { Arc::new(Float32Array::from(v.to_vec())) };
-    let v = rerun::AnyValues::default()
+    let v = rr::AnyValues::default()
         .with_component_from_data("pressure", arr(&f.pressure))
         .with_component_from_data("vorticity", arr(&f.vorticity))
         .with_component_from_data("lambda", arr(&f.lambda))
@@ -755,11 +764,11 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
     let wmax = info.vorticity_max;
     let vort_colour = |w: f32| {
         let c = diverging(w, wmax);
-        rerun::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3])
+        rr::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3])
     };
     rec.log(
         "fluid/vorticity",
-        &rerun::Points2D::new(pos())
+        &rr::Points2D::new(pos())
             .with_radii(radii.iter().copied())
             .with_colors(f.vorticity.iter().map(|&w| vort_colour(w))),
     )
@@ -770,11 +779,11 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
     let [p0, p1] = info.pressure_range;
     rec.log(
         "fluid/pressure",
-        &rerun::Points2D::new(pos())
+        &rr::Points2D::new(pos())
             .with_radii(radii.iter().copied())
             .with_colors(f.pressure.iter().map(|&p| {
                 let c = sequential(p, p0, p1);
-                rerun::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3])
+                rr::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3])
             })),
     )
     .ok();
@@ -783,7 +792,7 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
     }
     rec.log(
         "fluid/surface",
-        &rerun::Points2D::new(pos())
+        &rr::Points2D::new(pos())
             .with_radii(radii.iter().copied())
             .with_class_ids(f.class.iter().map(|&c| c as u16)),
     )
@@ -792,9 +801,9 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
     // Outward normals drawn 2Δx long from their particles.
     let arrows = |normals: &[&([f32; 2], [f32; 2])]| {
         let len = 2.0 * info.dx;
-        rerun::Arrows2D::from_vectors(normals.iter().map(|(_, n)| [n[0] * len, n[1] * len]))
+        rr::Arrows2D::from_vectors(normals.iter().map(|(_, n)| [n[0] * len, n[1] * len]))
             .with_origins(normals.iter().map(|(o, _)| *o))
-            .with_colors([rerun::Color::from_rgb(30, 30, 30)])
+            .with_colors([rr::Color::from_rgb(30, 30, 30)])
     };
     if info.free_surface {
         let all: Vec<_> = f.normals.iter().collect();
@@ -806,7 +815,7 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
         let near: Vec<usize> = (0..f.positions.len()).filter(|&k| b.follows(&f.positions[k])).collect();
         rec.log(
             format!("follow/{}/vorticity", b.name),
-            &rerun::Points2D::new(near.iter().map(|&k| f.positions[k]))
+            &rr::Points2D::new(near.iter().map(|&k| f.positions[k]))
                 .with_radii([r])
                 .with_colors(near.iter().map(|&k| vort_colour(f.vorticity[k]))),
         )
@@ -814,7 +823,7 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
         if info.open_side {
             rec.log(
                 format!("follow/{}/surface", b.name),
-                &rerun::Points2D::new(near.iter().map(|&k| f.positions[k]))
+                &rr::Points2D::new(near.iter().map(|&k| f.positions[k]))
                     .with_radii([r])
                     .with_class_ids(near.iter().map(|&k| f.class[k] as u16)),
             )
@@ -824,17 +833,17 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
                 .ok();
         }
         // The outline, in the body's subtree and again in the following view's.
-        let outline = rerun::LineStrips2D::new([b.outline.clone()])
-            .with_colors([rerun::Color::from_rgb(20, 20, 20)])
+        let outline = rr::LineStrips2D::new([b.outline.clone()])
+            .with_colors([rr::Color::from_rgb(20, 20, 20)])
             .with_radii([r / 2.0]);
         for root in ["follow", "bodies"] {
             rec.log(format!("{root}/{}/outline", b.name), &outline).ok();
         }
         rec.log(
             format!("bodies/{}/particles", b.name),
-            &rerun::Points2D::new(b.particles.iter().copied())
+            &rr::Points2D::new(b.particles.iter().copied())
                 .with_radii([r])
-                .with_colors([rerun::Color::from_rgb(120, 120, 120)]),
+                .with_colors([rr::Color::from_rgb(120, 120, 120)]),
         )
         .ok();
     }
@@ -842,14 +851,11 @@ fn log_frame(rec: &RecordingStream, info: &RunInfo, frame: &Frame, lean: bool) {
         if c.name == "t" || c.name == "step" {
             continue;
         }
-        rec.log(plot_path(&c.name), &rerun::Scalars::single(*v)).ok();
+        rec.log(plot_path(&c.name), &rr::Scalars::single(*v)).ok();
     }
     for m in &frame.log {
-        rec.log(
-            "log",
-            &rerun::TextLog::new(m.clone()).with_level(rerun::TextLogLevel::WARN),
-        )
-        .ok();
+        rec.log("log", &rr::TextLog::new(m.clone()).with_level(rr::TextLogLevel::WARN))
+            .ok();
     }
 }
 

@@ -1,7 +1,10 @@
 //! Reading `.rrd` recordings back with Rerun's own decoder: for tests, and for
 //! `deltafish inspect`, which tells whether a recording is complete and what it holds.
 
-use rerun::log::{Chunk, LogMsg};
+use super::rr::{
+    self,
+    log::{Chunk, LogMsg},
+};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
@@ -136,7 +139,7 @@ impl Decoded {
     }
 
     /// What `f` takes from each component descriptor logged at a path.
-    fn descriptors(&self, entity: &str, f: impl Fn(&rerun::ComponentDescriptor) -> Option<String>) -> BTreeSet<String> {
+    fn descriptors(&self, entity: &str, f: impl Fn(&rr::ComponentDescriptor) -> Option<String>) -> BTreeSet<String> {
         self.chunks
             .iter()
             .filter(|c| c.entity_path().to_string() == entity)
@@ -169,22 +172,22 @@ impl Decoded {
 
     /// Positions of a Points2D entity at one step.
     pub fn positions(&self, entity: &str, step: i64) -> Option<Vec<[f32; 2]>> {
-        let ident = rerun::Points2D::descriptor_positions().component;
-        self.at_step::<rerun::components::Position2D, _>(entity, step, ident, |p| [p.x(), p.y()])
+        let ident = rr::Points2D::descriptor_positions().component;
+        self.at_step::<rr::components::Position2D, _>(entity, step, ident, |p| [p.x(), p.y()])
     }
 
     /// Radii of a Points2D entity at one step (one for all, or one per point).
     pub fn radii(&self, entity: &str, step: i64) -> Option<Vec<f32>> {
-        let ident = rerun::Points2D::descriptor_radii().component;
-        self.at_step::<rerun::components::Radius, _>(entity, step, ident, |r| r.0 .0)
+        let ident = rr::Points2D::descriptor_radii().component;
+        self.at_step::<rr::components::Radius, _>(entity, step, ident, |r| r.0 .0)
     }
 
     /// The values of one component of an entity at one step, each mapped by `f`.
-    fn at_step<C: rerun::Component, T>(
+    fn at_step<C: rr::Component, T>(
         &self,
         entity: &str,
         step: i64,
-        ident: rerun::ComponentIdentifier,
+        ident: rr::ComponentIdentifier,
         f: impl Fn(&C) -> T,
     ) -> Option<Vec<T>> {
         for c in self.chunks.iter().filter(|c| c.entity_path().to_string() == entity) {
