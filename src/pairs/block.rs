@@ -115,8 +115,11 @@ pub fn fill<const S: usize, const V: usize>(
         scal.iter().all(|c| c.len() == n) && vecs.iter().all(|c| c.len() == n),
         "gathered columns must have one entry per particle"
     );
-    // One loop per combination of the per-particle switches, so none is tested per pair.
-    match (run.wrap, ctx.cut.is_some()) {
+    // One loop per combination of the per-particle switches, so none is tested per pair. A pair
+    // can be cut only where both particles lie in a body's cut region (`Cut::weight`), so the
+    // many particles outside every such region take the loop without the cut test.
+    let cut = ctx.cut.as_ref().is_some_and(|c| c.mask[i] != 0);
+    match (run.wrap, cut) {
         (false, false) => {
             fill_run::<S, V, false, false>(ctx, i, run.list(), nf, ghosts, scal, weighted, vecs, blk, on_ghost)
         }

@@ -35,6 +35,8 @@ impl PairCtx<'_> {
         let xi = self.x[i];
         let s2 = self.kernel.support2;
         let img = self.domain.images();
+        // Only a particle in a body's cut region has pairs the body can cut (`Cut::weight`).
+        let cut = self.cut.as_ref().filter(|c| c.mask[i] != 0);
         for &j in nbrs {
             let j = j as usize;
             let d = img.apply(self.x[j] - xi);
@@ -43,7 +45,7 @@ impl PairCtx<'_> {
                 continue;
             }
             let mut w = 1.0;
-            if let Some(c) = &self.cut {
+            if let Some(c) = cut {
                 w = c.weight(i, j, xi, xi + d);
                 if w == 0.0 {
                     continue;
