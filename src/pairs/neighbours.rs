@@ -18,6 +18,12 @@ use rayon::prelude::*;
 /// Particles per parallel work item.
 pub const CHUNK: usize = 256;
 
+/// Most particles in one parallel task (4 work items). Rayon cuts a range into a few pieces
+/// per thread and splits a piece again only when another thread steals it, so a costly
+/// stretch of the Morton order (the particles by a body, with its ghosts and the cut test)
+/// would stay with one thread while the other idles; tasks this short let it take a share.
+pub const TASK: usize = 4 * CHUNK;
+
 /// A uniform grid of cells holding particle indices (counting sort).
 #[derive(Clone, Debug)]
 pub struct Grid {
@@ -282,23 +288,26 @@ impl NeighbourList {
         scratch: impl Fn() -> S + Sync,
         f: impl Fn(&mut S, usize, Nbrs) -> O + Sync,
     ) {
-        out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, o)| {
-            let ch = &self.chunks[c];
-            let mut w = scratch();
-            for (k, slot) in o.iter_mut().enumerate() {
-                let i = c * CHUNK + k;
-                let list = &ch.nbrs[ch.offsets[k] as usize..ch.offsets[k + 1] as usize];
-                *slot = f(
-                    &mut w,
-                    i,
-                    Nbrs {
-                        list,
-                        wrap: self.wraps[i],
-                        n: self.x_build.len(),
-                    },
-                );
-            }
-        });
+        out.par_chunks_mut(CHUNK)
+            .enumerate()
+            .with_max_len(TASK / CHUNK)
+            .for_each(|(c, o)| {
+                let ch = &self.chunks[c];
+                let mut w = scratch();
+                for (k, slot) in o.iter_mut().enumerate() {
+                    let i = c * CHUNK + k;
+                    let list = &ch.nbrs[ch.offsets[k] as usize..ch.offsets[k + 1] as usize];
+                    *slot = f(
+                        &mut w,
+                        i,
+                        Nbrs {
+                            list,
+                            wrap: self.wraps[i],
+                            n: self.x_build.len(),
+                        },
+                    );
+                }
+            });
     }
 
     /// Build lists for all of `x`. `accept(i, j)` says whether j may appear in i's list.
@@ -330,36 +339,40 @@ impl NeighbourList {
         let r2 = radius * radius;
         let img = domain.images();
         self.chunks.resize_with(x.len().div_ceil(CHUNK), Chunk::default);
-        self.chunks.par_iter_mut().enumerate().for_each(|(c, ch)| {
-            let lo = c * CHUNK;
-            let hi = (lo + CHUNK).min(x.len());
-            ch.offsets.clear();
-            ch.nbrs.clear();
-            ch.offsets.push(0);
-            // Candidates of one particle, written unconditionally and kept by advancing the
-            // count (about half of the 5×5 block of half cells is rejected, at random: a branch
-            // there mispredicts).
-            let mut buf: Vec<u32> = Vec::new();
-            for i in lo..hi {
-                let xi = x[i];
-                let c = grid.cell_coords(xi);
-                let wrap = grid.wraps(c);
-                let mut n = 0usize;
-                grid.for_each_run(c, |items, xs| {
-                    if buf.len() < n + items.len() {
-                        buf.resize(2 * (n + items.len()), 0);
-                    }
-                    for (&j, &xj) in items.iter().zip(xs) {
-                        let d = if wrap { img.apply(xj - xi) } else { xj - xi };
-                        buf[n] = j;
-                        n += (d.norm_squared() < r2 && j as usize != i) as usize;
-                    }
-                });
-                ch.nbrs
-                    .extend(buf[..n].iter().copied().filter(|&j| accept(i, j as usize)));
-                ch.offsets.push(ch.nbrs.len() as u32);
-            }
-        });
+        self.chunks
+            .par_iter_mut()
+            .enumerate()
+            .with_max_len(TASK / CHUNK)
+            .for_each(|(c, ch)| {
+                let lo = c * CHUNK;
+                let hi = (lo + CHUNK).min(x.len());
+                ch.offsets.clear();
+                ch.nbrs.clear();
+                ch.offsets.push(0);
+                // Candidates of one particle, written unconditionally and kept by advancing the
+                // count (about half of the 5×5 block of half cells is rejected, at random: a branch
+                // there mispredicts).
+                let mut buf: Vec<u32> = Vec::new();
+                for i in lo..hi {
+                    let xi = x[i];
+                    let c = grid.cell_coords(xi);
+                    let wrap = grid.wraps(c);
+                    let mut n = 0usize;
+                    grid.for_each_run(c, |items, xs| {
+                        if buf.len() < n + items.len() {
+                            buf.resize(2 * (n + items.len()), 0);
+                        }
+                        for (&j, &xj) in items.iter().zip(xs) {
+                            let d = if wrap { img.apply(xj - xi) } else { xj - xi };
+                            buf[n] = j;
+                            n += (d.norm_squared() < r2 && j as usize != i) as usize;
+                        }
+                    });
+                    ch.nbrs
+                        .extend(buf[..n].iter().copied().filter(|&j| accept(i, j as usize)));
+                    ch.offsets.push(ch.nbrs.len() as u32);
+                }
+            });
         // Lists that may hold a periodic image: i within radius + skin of a periodic side (it
         // and its neighbours each move less than skin/2 while the lists are kept).
         let margin = radius + skin;
@@ -420,13 +433,16 @@ impl NeighbourList {
     /// Fill `out[i] = f(i, neighbours of i)` for i in 0..out.len(), in parallel chunks. The
     /// result does not depend on the number of threads.
     pub fn par_fill<T: Send>(&self, out: &mut [T], f: impl Fn(usize, &[u32]) -> T + Sync) {
-        out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, o)| {
-            let ch = &self.chunks[c];
-            for (k, slot) in o.iter_mut().enumerate() {
-                let nb = &ch.nbrs[ch.offsets[k] as usize..ch.offsets[k + 1] as usize];
-                *slot = f(c * CHUNK + k, nb);
-            }
-        });
+        out.par_chunks_mut(CHUNK)
+            .enumerate()
+            .with_max_len(TASK / CHUNK)
+            .for_each(|(c, o)| {
+                let ch = &self.chunks[c];
+                for (k, slot) in o.iter_mut().enumerate() {
+                    let nb = &ch.nbrs[ch.offsets[k] as usize..ch.offsets[k + 1] as usize];
+                    *slot = f(c * CHUNK + k, nb);
+                }
+            });
     }
 }
 

@@ -151,6 +151,7 @@ impl Solver {
             let per: Vec<(BodyForce, [[f64; 3]; 3])> = (0..nf)
                 .into_par_iter()
                 .with_min_len(256)
+                .with_max_len(crate::pairs::neighbours::TASK)
                 .filter(|&i| mask[i] & (1 << b) != 0)
                 .map(|i| {
                     let (pi, ui) = (parts.p[i], parts.u[i]);

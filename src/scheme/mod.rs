@@ -333,6 +333,7 @@ impl Solver {
             let out: Vec<(f64, V2, V2)> = (nf..n)
                 .into_par_iter()
                 .with_min_len(64)
+                .with_max_len(crate::pairs::neighbours::TASK / 4)
                 .map(|i| {
                     let f = if parts.kind[i] == Kind::Wall {
                         wall::normal_part(g - parts.a_ghost[i], parts.x[i], &self.domain)
