@@ -333,6 +333,8 @@ impl Solver {
             let out: Vec<(f64, V2, V2)> = (nf..n)
                 .into_par_iter()
                 .with_min_len(64)
+                // Shorter tasks than the fluid's: a case has a few thousand ghosts, and a body's
+                // (their pairs tested against the cut) each cost several times a wall's.
                 .with_max_len(crate::pairs::neighbours::TASK / 4)
                 .map(|i| {
                     let f = if parts.kind[i] == Kind::Wall {
