@@ -116,8 +116,8 @@ pub fn fill<const S: usize, const V: usize>(
         "gathered columns must have one entry per particle"
     );
     // One loop per combination of the per-particle switches, so none is tested per pair. A pair
-    // can be cut only where both particles lie in a body's cut region (`Cut::weight`), so the
-    // many particles outside every such region take the loop without the cut test.
+    // can be cut only where both particles lie in one body's box (`Cut::mask`, `Cut::weight`),
+    // so the many particles outside every box take the loop without the cut test.
     let cut = ctx.cut.as_ref().is_some_and(|c| c.mask[i] != 0);
     match (run.wrap, cut) {
         (false, false) => {

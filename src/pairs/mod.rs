@@ -35,7 +35,7 @@ impl PairCtx<'_> {
         let xi = self.x[i];
         let s2 = self.kernel.support2;
         let img = self.domain.images();
-        // Only a particle in a body's cut region has pairs the body can cut (`Cut::weight`).
+        // Only a particle in a body's box (`Cut::mask`) has pairs the body can cut (`Cut::weight`).
         let cut = self.cut.as_ref().filter(|c| c.mask[i] != 0);
         for &j in nbrs {
             let j = j as usize;
