@@ -917,13 +917,15 @@ impl Default for InitialCfg {
 /// and all of them step at the finest level's Δt. The outputs show each place once, at its
 /// finest level, with the level as a field (docs/outputs.md, "A refined run"). Each box, with its
 /// band and the coarse support, must lie inside the domain, clear of walls and the absorbing
-/// layer, at t = 0 and at t_end; not yet with bodies or checkpoints. A box that meets a free
-/// surface is not handled yet (not refused: keep boxes under water; docs/validation/refinement.md).
+/// layer, at t = 0 and at t_end (a box following a body: at every step). Every body lies inside
+/// the finest box, clear of each coarser level's active fluid; the finest level gives its force.
+/// Not yet with checkpoints. A box that meets a free surface is not handled yet (not refused:
+/// keep boxes under water; docs/validation/refinement.md).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RefinementCfg {
     /// The boxes B_1, B_2, … (m), coarse to fine, each inside the one before by its band and
-    /// overlap; 1 to 4 of them.
+    /// overlap; up to 4 of them (none: the uniform run, e.g. `--set 'refinement.boxes=[]'`).
     pub boxes: Vec<BoxCfg>,
     /// The overlap of each level pair over 2h of the coarser level (–), default 1, in [1, 10]:
     /// the coarse level is passive in B_k shrunk by it.
@@ -936,6 +938,11 @@ pub struct RefinementCfg {
     /// The boxes' common velocity [vx, vy] (m/s), default [0, 0]: B_k(t) = B_k + v t.
     #[serde(default)]
     pub velocity: [f64; 2],
+    /// The name of a body the boxes move with (–), default none: B_k(t) = B_k + X(t) − X(0), X
+    /// the body's head (the boxes translate, they do not turn with its heading). Not with
+    /// `velocity`.
+    #[serde(default)]
+    pub follow: Option<String>,
 }
 
 /// One refinement box.
@@ -969,6 +976,7 @@ impl RefinementCfg {
             overlap: self.overlap,
             gap: self.gap,
             velocity: V2::new(self.velocity[0], self.velocity[1]),
+            follow: self.follow.clone(),
         }
     }
 }
@@ -1140,6 +1148,10 @@ impl Case {
             })
         })?;
         let mut case = case;
+        // `refinement.boxes = []` (e.g. `--set 'refinement.boxes=[]'`): the uniform run.
+        if case.refinement.as_ref().is_some_and(|r| r.boxes.is_empty()) {
+            case.refinement = None;
+        }
         let mut notes = Vec::new();
         case.scheme.fold_flat_keys(&mut notes)?;
         case.notes = Notes(notes);

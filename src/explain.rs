@@ -10,6 +10,20 @@ use serde_json::json;
 pub fn derived(case: &Case) -> serde_json::Value {
     let p = setup::params(case);
     let (parts, bodies) = setup::particles_and_bodies(case);
+    // A refined run's bodies are carried by its finest level (docs/model.md, "Refinement").
+    let finest = case.refinement.as_ref().map(|r| {
+        let mut c = case.clone();
+        c.discretisation.dx /= f64::powi(2.0, r.boxes.len() as i32);
+        c
+    });
+    let bodies = finest.as_ref().map_or(bodies, |c| {
+        let d = c.derived();
+        c.bodies
+            .iter()
+            .map(|b| setup::body(b, c.fluid.rho0, d.dx, d.support))
+            .collect()
+    });
+    let body_dx = finest.as_ref().map_or(p.dx, |c| c.discretisation.dx);
     let bodies: Vec<serde_json::Value> = bodies
         .iter()
         .map(|b| {
@@ -34,7 +48,7 @@ pub fn derived(case: &Case) -> serde_json::Value {
                 "coupling": b.coupling,
                 "pressure_reference": b.pressure_reference,
                 "pressure_form": b.pressure_form,
-                "l_over_dx": b.length / p.dx,
+                "l_over_dx": b.length / body_dx,
                 "tail_peak_to_peak_m": b.undulation.map(|u| 2.0 * u.h_max),
                 "tail_beat_frequency_hz": b.undulation.map(|u| 1.0 / u.period),
             })
@@ -89,6 +103,7 @@ pub fn derived(case: &Case) -> serde_json::Value {
                     "band_m": band,
                     "n_fluid_about": (cells(0) * cells(1)) as u64,
                     "own_dt_s": stable(hr * dx).0,
+                    "follows_body": r.follow,
                 })
             })
             .collect::<Vec<_>>()

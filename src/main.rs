@@ -338,8 +338,11 @@ fn print_levels(levels: &serde_json::Value) {
         let f = |v: &serde_json::Value| v.as_f64().map_or("-".to_string(), |x| format!("{x:.4e}"));
         let b = &l["box_m"];
         let corner = |c: &serde_json::Value| format!("[{}, {}]", c[0], c[1]);
+        let follows = l["follows_body"]
+            .as_str()
+            .map_or(String::new(), |n| format!(" (at t = 0; follows `{n}`)"));
         println!(
-            "    {:>5} {:>11} {:>11} {:>31} {:>10} {:>11}",
+            "    {:>5} {:>11} {:>11} {:>31} {:>10} {:>11}{follows}",
             l["level"],
             f(&l["dx_m"]),
             f(&l["h_m"]),

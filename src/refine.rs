@@ -17,6 +17,10 @@
 //! particles change role with their position: fine particles leaving the band are deleted,
 //! coarse ones leaving the shadow are active again with the values they carry (derefinement),
 //! and coarse particles entering a band give it four children each (eq. 29).
+//!
+//! Bodies (model.md, "Refinement", "Bodies"): every level holds its own ghosts of each body, the
+//! finest level alone has active fluid in their reach and gives the force, and every copy takes
+//! that force, so all move as one; the boxes may follow a body (`Refinement::follow`).
 
 use crate::case::{err, Case, CaseError};
 use crate::integrator::{self, BlowUp};
@@ -80,6 +84,9 @@ pub struct Refinement {
     pub gap: f64,
     /// The boxes' velocity (m/s), default 0: every box moves with it, B_k(t) = B_k + v t.
     pub velocity: V2,
+    /// The body the boxes move with (its name), B_k(t) = B_k + X(t) − X(0) with X its head;
+    /// None: they move with `velocity`.
+    pub follow: Option<String>,
 }
 
 impl Refinement {
@@ -90,6 +97,7 @@ impl Refinement {
             overlap: 1.0,
             gap: 0.25,
             velocity: V2::zeros(),
+            follow: None,
         }
     }
 }
@@ -126,6 +134,11 @@ pub struct Level {
     parents_inside: Vec<bool>,
     /// The boxes' velocity (m/s).
     velocity: V2,
+    /// The body (index) whose head the boxes move with, instead of `velocity`.
+    follow: Option<usize>,
+    /// How far inside the domain B_k stays (m): its band, the coarse support and the absorbing
+    /// layer (checked at every step when the box follows a body).
+    reach: f64,
 }
 
 /// The levels of a refined run.
@@ -133,6 +146,9 @@ pub struct Hierarchy {
     pub levels: Vec<Level>,
     pub gap: f64,
     pub stats: RefineStats,
+    /// How far inside the finest box every body's ghosts stay (m): (1 + overlap) · 2h of the
+    /// level before, so that only the finest level's active fluid sees a body.
+    body_margin: f64,
 }
 
 /// The most refinement levels beyond the case's own (–).
@@ -268,6 +284,23 @@ pub fn check(case: &Case, r: &Refinement) -> Result<(), CaseError> {
             ));
         }
     }
+    if let Some(name) = &r.follow {
+        if !case.bodies.iter().any(|b| &b.name == name) {
+            let names: Vec<&str> = case.bodies.iter().map(|b| b.name.as_str()).collect();
+            return Err(err(
+                "refinement.follow",
+                format!("{name:?}"),
+                &format!("must name one of the case's bodies ({names:?})"),
+            ));
+        }
+        if r.velocity != V2::zeros() {
+            return Err(err(
+                "refinement.velocity",
+                format!("[{}, {}]", r.velocity.x, r.velocity.y),
+                "must be [0, 0] (the default) with refinement.follow: the boxes move with the body",
+            ));
+        }
+    }
     if r.boxes.is_empty() {
         return Err(err("refinement.boxes", "[]", "give at least one box"));
     }
@@ -300,7 +333,12 @@ pub fn check(case: &Case, r: &Refinement) -> Result<(), CaseError> {
         let band = 2.0 * hr * dx_f + 3.0 * dx_f;
         let clear = 2.0 * hr * dx_c;
         // The band plus the coarse support stay inside the domain, off walls and the layer.
-        for (when, at) in [("", *z), (" at t_end (moved by refinement.velocity)", end)] {
+        // A box following a body is checked at every step instead (`Hierarchy::step`).
+        let ends = if r.follow.is_some() { 1 } else { 2 };
+        for (when, at) in [("", *z), (" at t_end (moved by refinement.velocity)", end)]
+            .into_iter()
+            .take(ends)
+        {
             let need = at.grown(band + clear + layer);
             for a in 0..2 {
                 if need.lo[a] < d.min[a] || need.hi[a] > d.max[a] {
@@ -344,12 +382,29 @@ pub fn check(case: &Case, r: &Refinement) -> Result<(), CaseError> {
             }
         }
     }
-    if !case.bodies.is_empty() {
-        return Err(err(
-            "refinement",
-            "a [refinement] section",
-            "refinement round bodies is not built yet: a case with [[bodies]] takes no refinement",
-        ));
+    // Every body inside the finest box, so far in that no coarser level's active fluid is in
+    // its reach: the finest level alone carries it (its force moves every level's copy).
+    let support = |k: usize| 2.0 * hr * dx0 / f64::powi(2.0, k as i32);
+    for (b, cfg) in case.bodies.iter().enumerate() {
+        let n = r.boxes.len();
+        let body = crate::setup::body(cfg, case.fluid.rho0, dx0 / f64::powi(2.0, n as i32), support(n));
+        for (k, z) in r.boxes.iter().enumerate() {
+            let margin = (1.0 + r.overlap) * support(k);
+            let (lo, hi) = body.bounding_box(margin);
+            if !(z.contains(lo) && z.contains(hi)) {
+                return Err(err(
+                    &format!("bodies[{b}]"),
+                    format!(
+                        "{:?} (with the margin: [{:.4}, {:.4}]–[{:.4}, {:.4}] m)",
+                        cfg.name, lo.x, lo.y, hi.x, hi.y
+                    ),
+                    &format!(
+                        "must lie inside refinement.boxes[{k}] ([{}, {}]–[{}, {}] m) by (1 + overlap) · 2h of level {k} ({margin:.4e} m) at every phase of its undulation: a body is carried by the finest level",
+                        z.lo.x, z.lo.y, z.hi.x, z.hi.y
+                    ),
+                ));
+            }
+        }
     }
     Ok(())
 }
@@ -374,7 +429,7 @@ impl Hierarchy {
                 // The fine lattice's particles whose parent (the nearest particle of level k−1,
                 // whose children sit on this lattice) lies in the band: the children the
                 // creation rule would have made, with the case's initial state at their sites.
-                let (all, _) = crate::setup::particles_and_bodies(&c);
+                let (all, mut bodies) = crate::setup::particles_and_bodies(&c);
                 let b = band.unwrap();
                 let ps: &Solver = levels.last().map(|l: &Level| &l.solver).unwrap();
                 let pn = ps.parts.n_fluid;
@@ -397,9 +452,18 @@ impl Hierarchy {
                         parts.id[n] = all.id[i];
                     }
                 }
-                Solver::new(crate::setup::params(&c), crate::setup::domain(&c), parts)
+                // The bodies' ghosts after the fluid; a finer level holds no wall (`check`).
+                for body in &mut bodies {
+                    let r = body.range();
+                    body.first = parts.len();
+                    for i in r {
+                        copy_particle(&all, i, &mut parts);
+                    }
+                }
+                Solver::with_bodies(crate::setup::params(&c), crate::setup::domain(&c), parts, bodies)
             };
             let next_id = solver.parts.id.iter().copied().max().map_or(0, |m| m + 1);
+            let clear = 2.0 * hr * 2.0 * dx;
             levels.push(Level {
                 solver,
                 zone,
@@ -408,12 +472,28 @@ impl Hierarchy {
                 next_id,
                 parents_inside: Vec::new(),
                 velocity: r.velocity,
+                follow: r
+                    .follow
+                    .as_ref()
+                    .and_then(|n| case.bodies.iter().position(|b| &b.name == n)),
+                reach: 2.0 * hr * dx + 3.0 * dx + clear + case.domain.absorbing_layer,
             });
+        }
+        let n = levels.len();
+        // Every level's copy of a body moves as the finest level's: the same mass points (their
+        // spacing follows Δx), so the same inertia, and from here on the same forces (`evaluate`).
+        let (coarse, fine) = levels.split_at_mut(n - 1);
+        for l in coarse {
+            for (b, f) in l.solver.bodies.iter_mut().zip(&fine[0].solver.bodies) {
+                b.take_motion(f);
+            }
+            l.solver.place_bodies(0.0);
         }
         let mut h = Hierarchy {
             levels,
             gap: r.gap,
             stats: RefineStats::default(),
+            body_margin: (1.0 + r.overlap) * 2.0 * hr * case.discretisation.dx / f64::powi(2.0, n as i32 - 2),
         };
         for k in 1..h.levels.len() {
             let band = h.levels[k].band.unwrap();
@@ -497,8 +577,8 @@ impl Hierarchy {
             .map(|l| integrator::begin(&mut l.solver))
             .collect();
         let mut dt = (f64::INFINITY, DtLimit::Acoustic);
-        for l in &mut self.levels {
-            let (a_max, i) = l.solver.evaluate();
+        let first = self.evaluate();
+        for (l, (a_max, i)) in self.levels.iter().zip(first) {
             let d = integrator::stable_step(&l.solver, a_max, i)?;
             if d.0 < dt.0 {
                 dt = d;
@@ -515,9 +595,7 @@ impl Hierarchy {
                     integrator::stage_state(&mut l.solver, st, a[k] * dt);
                 }
                 self.couple();
-                for l in &mut self.levels {
-                    l.solver.evaluate();
-                }
+                self.evaluate();
             }
             for (l, st) in self.levels.iter_mut().zip(sts.iter_mut()) {
                 integrator::accumulate(&mut l.solver, st, b[k] * dt, b[k]);
@@ -534,6 +612,79 @@ impl Hierarchy {
             integrator::check_finite(&l.solver)?;
         }
         self.adapt();
+        self.check_bodies()
+    }
+
+    /// Every level's right-hand side (`Solver::rhs`) and force on its bodies, then every
+    /// level's copy of a body takes the finest level's force (the only level whose active fluid
+    /// reaches the body, `check`), and all copies their accelerations: they move as one.
+    /// Returns each level's largest |du/dt| and its particle.
+    fn evaluate(&mut self) -> Vec<(f64, usize)> {
+        let out: Vec<(f64, usize)> = self
+            .levels
+            .iter_mut()
+            .map(|l| {
+                let r = l.solver.rhs();
+                l.solver.body_forces();
+                r
+            })
+            .collect();
+        let n = self.levels.len();
+        let (coarse, fine) = self.levels.split_at_mut(n - 1);
+        for l in coarse {
+            for (b, f) in l.solver.bodies.iter_mut().zip(&fine[0].solver.bodies) {
+                b.force = f.force;
+                b.jac = f.jac;
+            }
+        }
+        for l in &mut self.levels {
+            l.solver.body_accelerations();
+        }
+        out
+    }
+
+    /// After a step: every body still inside the finest box by `body_margin`, and every box
+    /// that follows a body still inside the domain by its reach; Err names the body and the box.
+    fn check_bodies(&self) -> Result<(), BlowUp> {
+        let n = self.levels.len();
+        let fine = &self.levels[n - 1];
+        let s = &fine.solver;
+        if let Some(z) = fine.zone_now() {
+            let inner = z.grown(-self.body_margin);
+            for body in &s.bodies {
+                if let Some(g) = body.range().find(|&g| !inner.contains(s.parts.x[g])) {
+                    let x = s.parts.x[g];
+                    return Err(BlowUp {
+                        step: s.step,
+                        t: s.t,
+                        id: s.parts.id[g],
+                        what: format!(
+                            "(a ghost of body `{}`) at ({:.4e}, {:.4e}) m left refinement.boxes[{}] (now [{:.4}, {:.4}]–[{:.4}, {:.4}] m) shrunk by {:.4e} m: the finest level no longer carries the body (refinement.follow, or larger boxes)",
+                            body.name, x.x, x.y, n - 2, z.lo.x, z.lo.y, z.hi.x, z.hi.y, self.body_margin
+                        ),
+                    });
+                }
+            }
+        }
+        for (k, l) in self.levels.iter().enumerate().skip(1) {
+            let (Some(b), Some(z)) = (l.follow, l.zone_now()) else {
+                continue;
+            };
+            let need = z.grown(l.reach);
+            let d = &l.solver.domain;
+            if (0..2).any(|a| need.lo[a] < d.min[a] || need.hi[a] > d.max[a]) {
+                let body = &l.solver.bodies[b];
+                return Err(BlowUp {
+                    step: l.solver.step,
+                    t: l.solver.t,
+                    id: l.solver.parts.id[body.first],
+                    what: format!(
+                        "(a ghost of body `{}`) carried refinement.boxes[{}] (refinement.follow) to [{:.4}, {:.4}]–[{:.4}, {:.4}] m, where with its band, the coarse support and the absorbing layer ({:.4e} m) it reaches outside the domain {:?}–{:?} m (a larger domain, or an earlier time.t_end)",
+                        body.name, k - 1, z.lo.x, z.lo.y, z.hi.x, z.hi.y, l.reach, d.min, d.max
+                    ),
+                });
+            }
+        }
         Ok(())
     }
 
@@ -553,11 +704,11 @@ impl Hierarchy {
                 let mut parts = Particles::default();
                 for (i, r) in roles.into_iter().enumerate() {
                     if let Some(r) = r {
-                        copy_fluid(&old, i, &mut parts);
+                        copy_particle(&old, i, &mut parts);
                         parts.role.push(r);
                     }
                 }
-                l.solver.set_particles(parts);
+                l.set_fluid(parts, &old);
                 self.stats.deleted += dead as u64;
             }
             if k > 0 {
@@ -621,7 +772,12 @@ impl Hierarchy {
         let g = Gather::new(ps);
         let values: Vec<Option<Interpolated>> = new.par_iter().map(|&(s, _)| g.at(s)).collect();
         let eos = l.solver.params.eos;
-        let mut parts = std::mem::take(&mut l.solver.parts);
+        let old = std::mem::take(&mut l.solver.parts);
+        let mut parts = Particles::default();
+        for i in 0..old.n_fluid {
+            copy_particle(&old, i, &mut parts);
+            parts.role.push(old.role[i]);
+        }
         for ((s, m), v) in new.into_iter().zip(values) {
             let Some(v) = v else {
                 self.stats.orphaned += 1;
@@ -635,7 +791,7 @@ impl Hierarchy {
             l.next_id += 1;
             self.stats.created += 1;
         }
-        l.solver.set_particles(parts);
+        l.set_fluid(parts, &old);
     }
 
     /// What an output shows of the run: one solver holding, for every level, the active
@@ -662,7 +818,7 @@ impl Hierarchy {
                     if p.passive(i) || finer.is_some_and(|z| z.contains(p.x[i])) {
                         continue;
                     }
-                    copy_fluid(p, i, &mut parts);
+                    copy_particle(p, i, &mut parts);
                     let m = parts.len() - 1;
                     parts.id[m] = m as u32;
                     shown.vorticity.push(wi);
@@ -670,16 +826,33 @@ impl Hierarchy {
                 }
             });
         }
+        // Level 0's walls, then the bodies as the finest level carries them.
+        let ghost = |parts: &mut Particles, p: &Particles, i: usize| {
+            parts.push(p.kind[i], p.x[i], p.u[i], p.rho[i], p.p[i], p.m[i]);
+            let m = parts.len() - 1;
+            parts.body[m] = p.body[i];
+            parts.no_slip[m] = p.no_slip[i];
+            parts.u_visc[m] = p.u_visc[i];
+            parts.a_ghost[m] = p.a_ghost[i];
+        };
         let s0 = &self.levels[0].solver;
         let p0 = &s0.parts;
         for i in p0.n_fluid..p0.len() {
-            parts.push(p0.kind[i], p0.x[i], p0.u[i], p0.rho[i], p0.p[i], p0.m[i]);
-            let m = parts.len() - 1;
-            parts.no_slip[m] = p0.no_slip[i];
-            parts.u_visc[m] = p0.u_visc[i];
-            parts.a_ghost[m] = p0.a_ghost[i];
+            if p0.kind[i] != Kind::Body {
+                ghost(&mut parts, p0, i);
+            }
+        }
+        let sf = &self.levels[n - 1].solver;
+        let mut bodies = sf.bodies.clone();
+        for b in &mut bodies {
+            let r = b.range();
+            b.first = parts.len();
+            for i in r {
+                ghost(&mut parts, &sf.parts, i);
+            }
         }
         let mut v = Solver::showing(s0.params.clone(), s0.domain, parts, shown);
+        v.bodies = bodies;
         v.t = s0.t;
         v.step = s0.step;
         v.dt = s0.dt;
@@ -725,9 +898,28 @@ impl Level {
         Some(Role::Active)
     }
 
-    /// How far the boxes have moved at this level's time (m).
+    /// How far the boxes have moved at this level's time (m): with the followed body's head,
+    /// or at `velocity`.
     fn offset(&self) -> V2 {
-        self.velocity * self.solver.t
+        match self.follow {
+            Some(b) => {
+                let body = &self.solver.bodies[b];
+                body.x - body.x0
+            }
+            None => self.velocity * self.solver.t,
+        }
+    }
+
+    /// Take `fluid` (fluid only, with roles) as this level's fluid, followed by the ghosts of
+    /// `old` (the level's particles before), whose bodies' ghost indices move with the count.
+    fn set_fluid(&mut self, mut fluid: Particles, old: &Particles) {
+        for i in old.n_fluid..old.len() {
+            copy_particle(old, i, &mut fluid);
+        }
+        for b in &mut self.solver.bodies {
+            b.first = b.first - old.n_fluid + fluid.n_fluid;
+        }
+        self.solver.set_particles(fluid);
     }
 
     /// The box B_k at this level's time (level k ≥ 1).
@@ -740,11 +932,16 @@ impl Level {
     }
 }
 
-/// Append fluid particle i of `from` to `to` with its state (not its role).
-fn copy_fluid(from: &Particles, i: usize, to: &mut Particles) {
-    to.push(Kind::Fluid, from.x[i], from.u[i], from.rho[i], from.p[i], from.m[i]);
+/// Append particle i of `from` (fluid or ghost) to `to` with every field but its role (a fluid
+/// particle's ghost-only fields, `u_visc`, `a_ghost`, `no_slip` and `body`, are never read).
+fn copy_particle(from: &Particles, i: usize, to: &mut Particles) {
+    to.push(from.kind[i], from.x[i], from.u[i], from.rho[i], from.p[i], from.m[i]);
     let n = to.len() - 1;
     to.id[n] = from.id[i];
+    to.body[n] = from.body[i];
+    to.no_slip[n] = from.no_slip[i];
+    to.u_visc[n] = from.u_visc[i];
+    to.a_ghost[n] = from.a_ghost[i];
     to.lambda[n] = from.lambda[i];
     to.l[n] = from.l[i];
     to.class[n] = from.class[i];

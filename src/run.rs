@@ -181,8 +181,9 @@ pub fn run_from(
         }
         // A failing output (disk full, EIO, a vanished directory) ends the run: the other sinks
         // are still finished below, so run.json says how it ended. `step` and `sampled` see the
-        // run's own solver (a refined run's coarsest level; its bodies and checkpoints are
-        // refused by `Case::validate`).
+        // run's own solver (a refined run's coarsest level, whose bodies move and feel the force
+        // as the finest level's do, `refine::Hierarchy::evaluate`; its checkpoints are refused
+        // by `Case::validate`).
         let mut written = sinks.iter_mut().try_for_each(|k| k.step(st.base(), &lp));
         if written.is_ok() && st.base().t >= t_out - eps {
             written = sample(&mut st, &mut sinks, true).and_then(|row| {

@@ -333,3 +333,157 @@ fn a_box_moving_through_a_hydrostatic_tank_leaves_it_still() {
     assert!(h.stats.created > 0 && h.stats.deleted > 0);
     assert_eq!(h.stats.orphaned, 0);
 }
+
+/// The towed fish of `cases/fish_towed.toml` (L/Δx 25), its head moved to x = 0.9 m so that
+/// level 1 (L/Δx 50) round it, following it, keeps clear of the absorbing layer.
+fn towed_refined(sets: &[&str]) -> (Case, Refinement) {
+    let mut all = vec!["bodies[0].head=[0.9,0.74]"];
+    all.extend_from_slice(sets);
+    let case = common::load("cases/fish_towed.toml", &all);
+    let mut r = Refinement::new(vec![zone([0.40, 0.55], [1.04, 0.93])]);
+    r.follow = Some("fish".into());
+    (case, r)
+}
+
+#[test]
+fn refinement_round_a_body_checks_name_the_field() {
+    let (case, mut r) = towed_refined(&[]);
+    assert!(refine::check(&case, &r).is_ok());
+    r.follow = Some("shark".into());
+    let e = refine::check(&case, &r).unwrap_err().to_string();
+    assert!(
+        e.contains("`refinement.follow` = \"shark\"") && e.contains("[\"fish\"]"),
+        "{e}"
+    );
+    r.follow = Some("fish".into());
+    r.velocity = V2::new(0.5, 0.0);
+    let e = refine::check(&case, &r).unwrap_err().to_string();
+    assert!(
+        e.contains("`refinement.velocity`") && e.contains("refinement.follow"),
+        "{e}"
+    );
+    r.velocity = V2::zeros();
+    // The tail (x = 0.53 m) less the margin (1 + overlap) · 2h₀ = 0.118 m is left of 0.42.
+    r.boxes = vec![zone([0.42, 0.55], [1.04, 0.93])];
+    let e = refine::check(&case, &r).unwrap_err().to_string();
+    assert!(
+        e.contains("`bodies[0]`") && e.contains("refinement.boxes[0]") && e.contains("1.1840e-1 m"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_body_in_a_box_that_follows_it_moves_as_one_on_every_level() {
+    let (case, r) = towed_refined(&["bodies[0].ramp=0.05"]);
+    let mut h = Hierarchy::new(&case, &r).unwrap();
+    let m0 = h.masses()[0];
+    let z0 = h.levels[1].zone_now().unwrap();
+    for _ in 0..40 {
+        h.step(1.0).unwrap();
+    }
+    let (fine, coarse) = (&h.levels[1].solver.bodies[0], &h.levels[0].solver.bodies[0]);
+    // The coarse copy moves with the fine level's force, to the bit.
+    assert_eq!(fine.dofs(), coarse.dofs());
+    assert_eq!(fine.step_force.f, coarse.step_force.f);
+    assert!(fine.step_force.f.norm() > 0.1, "force {:?} N/m", fine.step_force.f);
+    // The box moved with the head (0.5 m/s, ramped over 0.05 s: about 1.4 cm in 40 steps).
+    let moved = fine.x - fine.x0;
+    let z = h.levels[1].zone_now().unwrap();
+    assert!(moved.x > 0.005, "head moved {moved:?} m");
+    assert!((z.lo - z0.lo - moved).norm() < 1e-12);
+    // The coarse level keeps every particle and its mass; the view shows the fine ghosts.
+    assert_eq!(h.masses()[0], m0);
+    let (n_ghosts, first_ghost) = (fine.mat.len(), h.levels[1].solver.parts.x[fine.first]);
+    let v = h.view();
+    assert_eq!(v.bodies[0].range().len(), n_ghosts);
+    assert_eq!(v.parts.x[v.bodies[0].first], first_ghost);
+}
+
+#[test]
+fn a_refined_run_with_a_body_is_the_same_on_one_and_two_threads() {
+    let (case, r) = towed_refined(&["bodies[0].ramp=0.05"]);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut h = Hierarchy::new(&case, &r).unwrap();
+            for _ in 0..15 {
+                h.step(1.0).unwrap();
+            }
+            let b = &h.levels[1].solver.bodies[0];
+            let state: Vec<_> = h
+                .levels
+                .iter()
+                .map(|l| (l.solver.parts.x.clone(), l.solver.parts.u.clone()))
+                .collect();
+            (state, b.dofs(), b.step_force)
+        })
+    };
+    assert!(run(1) == run(2));
+}
+
+/// Mean and root mean square (N/m) of F_x over the steps that end in (a, b], weighted by Δt,
+/// from (t, Δt, F_x) after every step.
+fn window_stats(rows: &[(f64, f64, f64)], a: f64, b: f64) -> (f64, f64) {
+    let (mut w, mut s, mut s2) = (0.0, 0.0, 0.0);
+    for &(_, dt, f) in rows.iter().filter(|r| r.0 > a && r.0 <= b + 1e-9) {
+        w += dt;
+        s += dt * f;
+        s2 += dt * f * f;
+    }
+    (s / w, (s2 / w).sqrt())
+}
+
+/// `cases/foil_towed.toml` in a tank 1.5 m × 0.8 m (the foil's box, its band and the coarse
+/// support clear a layer of L/4), to the end of the second period (0.556 s).
+const SMALL_TOW: [&str; 4] = [
+    "domain.max=[1.5,0.8]",
+    "domain.absorbing_layer=0.0925",
+    "bodies[0].head=[0.8,0.4]",
+    "time.t_end=0.556",
+];
+
+#[test]
+fn a_towed_foil_in_a_box_that_follows_it_feels_the_force_of_the_uniform_fine_run() {
+    let uniform = |dx: &str| {
+        let mut sets = SMALL_TOW.to_vec();
+        sets.extend(["refinement.boxes=[]", dx]);
+        let case = common::load("cases/foil_towed.toml", &sets);
+        let mut s = setup::build(&case);
+        let mut rows = Vec::new();
+        while s.t < case.time.t_end - 1e-9 {
+            integrator::step(&mut s, case.time.t_end).unwrap();
+            rows.push((s.t, s.dt, s.bodies[0].step_force.f.x));
+        }
+        window_stats(&rows, 0.278, 0.556)
+    };
+    let mut sets = SMALL_TOW.to_vec();
+    sets.push("refinement.boxes=[{min=[0.30,0.25],max=[0.93,0.55]}]");
+    let case = common::load("cases/foil_towed.toml", &sets);
+    let mut h = Hierarchy::new(&case, &case.refinement.as_ref().unwrap().refinement()).unwrap();
+    let mut rows = Vec::new();
+    while h.t() < case.time.t_end - 1e-9 {
+        h.step(case.time.t_end).unwrap();
+        let s = &h.levels[1].solver;
+        rows.push((s.t, s.dt, s.bodies[0].step_force.f.x));
+    }
+    let refined = window_stats(&rows, 0.278, 0.556);
+    let fine = uniform("discretisation.dx=0.0074");
+    let coarse = uniform("discretisation.dx=0.0148");
+    eprintln!(
+        "F_x over the second period, mean and RMS (N/m): refined {refined:?}, uniform L/Δx 50 {fine:?}, 25 {coarse:?}"
+    );
+    // Measured: −6.124 and 6.539 against −6.238 and 6.597 (−1.8 %, −0.9 %); the uniform L/Δx 25
+    // run −10.49 and 11.34 (docs/validation/refinement.md). The tolerance: 3 % on both.
+    assert!(
+        (refined.0 / fine.0 - 1.0).abs() < 0.03,
+        "mean {refined:?} against {fine:?}"
+    );
+    assert!(
+        (refined.1 / fine.1 - 1.0).abs() < 0.03,
+        "RMS {refined:?} against {fine:?}"
+    );
+    assert!(
+        (coarse.0 / fine.0 - 1.0).abs() > 0.3,
+        "the coarse run {coarse:?} is as good: the test shows nothing"
+    );
+}

@@ -252,6 +252,30 @@ impl Body {
         }
     }
 
+    /// Take `o`'s motion and mass distribution: its rigid state and rates, mass points and
+    /// inertia, and its last forces (a refined run's coarser copy of a body that the finest
+    /// level carries, `refine::Hierarchy`). The ghosts are `o`'s own business.
+    pub fn take_motion(&mut self, o: &Body) {
+        self.phi = o.phi;
+        self.rot = o.rot;
+        self.omega = o.omega;
+        self.alpha = o.alpha;
+        self.rc = o.rc;
+        self.vc = o.vc;
+        self.ac = o.ac;
+        self.rc0 = o.rc0;
+        self.mass_pts.clone_from(&o.mass_pts);
+        self.inertia = o.inertia;
+        self.mass = o.mass;
+        self.x = o.x;
+        self.v = o.v;
+        self.a = o.a;
+        self.centroid = o.centroid;
+        self.force = o.force;
+        self.step_force = o.step_force;
+        self.jac = o.jac;
+    }
+
     /// Bring the derived state to time t: the deformed shape's inertia, the rotation, and, with
     /// yaw free, the head's X, V, A from the centroid's state
     /// (X = r_c − R q_c, V = v_c − ω k̂×R q_c − R q̇_c,
