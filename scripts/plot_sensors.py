@@ -5,6 +5,9 @@ et al.'s δ-SPH, both at H/Δx 400 (assets/reference/), in p/(ρ0 g H) against t
 
 usage: plot_sensors.py RUN_DIR [RUN_DIR ...] [--plot FILE.png]   (matplotlib for --plot)
 Each RUN_DIR is a run of cases/dam_break.toml (its series.csv); the label is the directory's name.
+Then, over the 0.5-wide windows of t√(g/H) in [3, 6], each sensor's mean and standard deviation
+in every run and in TrixiParticles' curve (the ringing criterion of docs/validation/dam_break.md),
+and the largest difference of window means between the first run and each other.
 """
 import csv, math, os, sys
 
@@ -54,6 +57,28 @@ def mean_abs(model, ref):
     diffs = [abs(y - at(ref, t)) for t, y in model if WINDOW[0] <= t <= WINDOW[1]]
     return sum(diffs) / len(diffs)
 
+WINDOWS = [(3.0 + 0.5 * k, 3.5 + 0.5 * k) for k in range(6)]
+
+def stats(c, a, b):
+    """Mean and standard deviation of a curve's samples with t in [a, b)."""
+    ys = [y for t, y in c if a <= t < b]
+    m = sum(ys) / len(ys)
+    return m, math.sqrt(sum((y - m) ** 2 for y in ys) / len(ys))
+
+def windows(runs, trixi):
+    print(f"\n{'run':<20} {'sensor':<7} " + " ".join(f"{a:.1f}-{b:.1f} mean/std".rjust(18) for a, b in WINDOWS))
+    for name, c in [("TrixiParticles", trixi)] + runs:
+        for k in range(1, 5):
+            cells = [stats(c[k], a, b) for a, b in WINDOWS]
+            print(f"{name:<20} dc_p{k:<3} " + " ".join(f"{m:>11.3f}/{sd:.3f}" for m, sd in cells))
+    for name, c in runs:
+        ratio = max(stats(c[k], a, b)[1] / stats(trixi[k], a, b)[1] for k in range(1, 5) for a, b in WINDOWS)
+        print(f"{name}: largest std over TrixiParticles' std in the same window {ratio:.2f}")
+    for name, c in runs[1:]:
+        first, r0 = runs[0]
+        d = max(abs(stats(c[k], a, b)[0] - stats(r0[k], a, b)[0]) for k in range(1, 5) for a, b in WINDOWS)
+        print(f"{name} against {first}: largest difference of window means {d:.3f} ρ0gH")
+
 def main():
     args = sys.argv[1:]
     plot = None
@@ -65,6 +90,7 @@ def main():
     for name, r in runs:
         for k in range(1, 5):
             print(f"{name:<20} dc_p{k:<3} {mean_abs(r[k], trixi[k]):>18.3f} {mean_abs(r[k], dc[k]):>13.3f}")
+    windows(runs, trixi)
     if plot:
         import matplotlib
         matplotlib.use("Agg")
