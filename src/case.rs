@@ -938,6 +938,10 @@ pub struct RefinementCfg {
     /// The boxes' common velocity [vx, vy] (m/s), default [0, 0]: B_k(t) = B_k + v t.
     #[serde(default)]
     pub velocity: [f64; 2],
+    /// How many of the boxes to use, the first ones (–), default all of them; 0 runs the case
+    /// uniform. A resolution study runs one case with `--set refinement.levels=K`.
+    #[serde(default)]
+    pub levels: Option<usize>,
     /// The name of a body the boxes move with (–), default none: B_k(t) = B_k + X(t) − X(0), X
     /// the body's head (the boxes translate, they do not turn with its heading). Not with
     /// `velocity`.
@@ -1148,9 +1152,21 @@ impl Case {
             })
         })?;
         let mut case = case;
-        // `refinement.boxes = []` (e.g. `--set 'refinement.boxes=[]'`): the uniform run.
-        if case.refinement.as_ref().is_some_and(|r| r.boxes.is_empty()) {
-            case.refinement = None;
+        // `refinement.levels = K` keeps the first K boxes; no box left is the uniform run.
+        if let Some(r) = &mut case.refinement {
+            if let Some(k) = r.levels {
+                if k > r.boxes.len() {
+                    return Err(LoadError::Field(err(
+                        "refinement.levels",
+                        k,
+                        &format!("must be at most the number of refinement.boxes ({})", r.boxes.len()),
+                    )));
+                }
+                r.boxes.truncate(k);
+            }
+            if r.boxes.is_empty() {
+                case.refinement = None;
+            }
         }
         let mut notes = Vec::new();
         case.scheme.fold_flat_keys(&mut notes)?;

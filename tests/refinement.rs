@@ -487,3 +487,17 @@ fn a_towed_foil_in_a_box_that_follows_it_feels_the_force_of_the_uniform_fine_run
         "the coarse run {coarse:?} is as good: the test shows nothing"
     );
 }
+
+#[test]
+fn refinement_levels_keeps_the_first_boxes_and_zero_is_the_uniform_run() {
+    let path = "cases/fish_refined.toml";
+    let levels = |k: &str| common::load(path, &[k]).refinement.map_or(0, |r| r.boxes.len());
+    assert_eq!(levels("refinement.levels=2"), 2);
+    assert_eq!(levels("refinement.levels=0"), 0);
+    assert_eq!(levels("refinement.boxes=[]"), 0);
+    assert_eq!(common::load(path, &[]).refinement.unwrap().boxes.len(), 3);
+    let e = Case::load(std::path::Path::new(path), &["refinement.levels=4".to_string()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`refinement.levels` = 4") && e.contains("at most"), "{e}");
+}
