@@ -146,9 +146,9 @@ pub struct Hierarchy {
     pub levels: Vec<Level>,
     pub gap: f64,
     pub stats: RefineStats,
-    /// How far inside the finest box every body's ghosts stay (m): (1 + overlap) · 2h of the
-    /// level before, so that only the finest level's active fluid sees a body.
-    body_margin: f64,
+    /// Per level k below the finest, how far inside B_{k+1} its ghosts of every body stay (m):
+    /// (1 + overlap) · 2h_k, so that only the finest level's active fluid sees a body.
+    body_margins: Vec<f64>,
 }
 
 /// The most refinement levels beyond the case's own (–).
@@ -382,24 +382,25 @@ pub fn check(case: &Case, r: &Refinement) -> Result<(), CaseError> {
             }
         }
     }
-    // Every body inside the finest box, so far in that no coarser level's active fluid is in
-    // its reach: the finest level alone carries it (its force moves every level's copy).
-    let support = |k: usize| 2.0 * hr * dx0 / f64::powi(2.0, k as i32);
+    // Every level's copy of a body far enough inside the next box that none of that level's
+    // active fluid is in its ghosts' reach: the finest level alone carries the body (its force
+    // moves every copy). The ghosts' envelope over a period: the tail's layers, turned with the
+    // midline's slope, reach past the frame box.
     for (b, cfg) in case.bodies.iter().enumerate() {
-        let n = r.boxes.len();
-        let body = crate::setup::body(cfg, case.fluid.rho0, dx0 / f64::powi(2.0, n as i32), support(n));
         for (k, z) in r.boxes.iter().enumerate() {
-            let margin = (1.0 + r.overlap) * support(k);
-            let (lo, hi) = body.bounding_box(margin);
+            let dx = dx0 / f64::powi(2.0, k as i32);
+            let body = crate::setup::body(cfg, case.fluid.rho0, dx, 2.0 * hr * dx);
+            let margin = body_margin(r.overlap, hr, dx);
+            let (lo, hi) = reach_over_a_period(&body, margin);
             if !(z.contains(lo) && z.contains(hi)) {
                 return Err(err(
                     &format!("bodies[{b}]"),
                     format!(
-                        "{:?} (with the margin: [{:.4}, {:.4}]–[{:.4}, {:.4}] m)",
+                        "{:?} (where level {k}'s fluid may see it over a period, with the margin: [{:.4}, {:.4}]–[{:.4}, {:.4}] m)",
                         cfg.name, lo.x, lo.y, hi.x, hi.y
                     ),
                     &format!(
-                        "must lie inside refinement.boxes[{k}] ([{}, {}]–[{}, {}] m) by (1 + overlap) · 2h of level {k} ({margin:.4e} m) at every phase of its undulation: a body is carried by the finest level",
+                        "must lie inside refinement.boxes[{k}] ([{}, {}]–[{}, {}] m) by (1 + overlap) · 2h of level {k} ({margin:.4e} m): a body is carried by the finest level",
                         z.lo.x, z.lo.y, z.hi.x, z.hi.y
                     ),
                 ));
@@ -407,6 +408,49 @@ pub fn check(case: &Case, r: &Refinement) -> Result<(), CaseError> {
         }
     }
     Ok(())
+}
+
+/// How far inside box B_{k+1} level k's ghosts of a body stay (m): a kernel support of level k
+/// plus its shadow's overlap, so that only shadow particles of level k see them.
+fn body_margin(overlap: f64, h_over_dx: f64, dx_k: f64) -> f64 {
+    (1.0 + overlap) * 2.0 * h_over_dx * dx_k
+}
+
+/// The lab box (m) round a body, grown by `margin`, in which fluid may see `ghosts` (lab
+/// positions of its ghosts, its head at `head`): along the body from its ghosts' extent (the
+/// tail's layers, turned with the midline's slope, reach past the tip), across it the frame
+/// box over every phase (a side's ghost past the other face is hidden from the fluid there by
+/// the thin-body cut).
+fn reach_box(body: &crate::body::Body, head: V2, ghosts: impl Iterator<Item = V2>, margin: f64) -> (V2, V2) {
+    let (flo, fhi) = body.frame_box(0.0);
+    let (mut qlo, mut qhi) = (flo.x, fhi.x);
+    for x in ghosts {
+        let q = body.to_body(x);
+        qlo = qlo.min(q.x);
+        qhi = qhi.max(q.x);
+    }
+    let (lo, hi) = (
+        V2::new(qlo - margin, flo.y - margin),
+        V2::new(qhi + margin, fhi.y + margin),
+    );
+    let (mut a, mut b) = (V2::repeat(f64::INFINITY), V2::repeat(f64::NEG_INFINITY));
+    for q in [lo, V2::new(lo.x, hi.y), hi, V2::new(hi.x, lo.y)] {
+        let r = head + body.to_lab_vec(q);
+        a = a.inf(&r);
+        b = b.sup(&r);
+    }
+    (a, b)
+}
+
+/// `reach_box` of a body at its initial head over 16 phases of its undulation.
+fn reach_over_a_period(body: &crate::body::Body, margin: f64) -> (V2, V2) {
+    let phases = if body.undulation.is_some() { 16 } else { 1 };
+    let period = body.undulation.map_or(0.0, |u| u.period);
+    let ghosts = (0..phases).flat_map(|j| {
+        let t = period * j as f64 / phases as f64;
+        (0..body.mat.len()).map(move |g| body.ghost(g, t).0)
+    });
+    reach_box(body, body.x0, ghosts, margin)
 }
 
 impl Hierarchy {
@@ -493,7 +537,9 @@ impl Hierarchy {
             levels,
             gap: r.gap,
             stats: RefineStats::default(),
-            body_margin: (1.0 + r.overlap) * 2.0 * hr * case.discretisation.dx / f64::powi(2.0, n as i32 - 2),
+            body_margins: (0..n - 1)
+                .map(|k| body_margin(r.overlap, hr, case.discretisation.dx / f64::powi(2.0, k as i32)))
+                .collect(),
         };
         for k in 1..h.levels.len() {
             let band = h.levels[k].band.unwrap();
@@ -643,24 +689,25 @@ impl Hierarchy {
         out
     }
 
-    /// After a step: every body still inside the finest box by `body_margin`, and every box
-    /// that follows a body still inside the domain by its reach; Err names the body and the box.
+    /// After a step: every coarser level's ghosts of every body still inside the next box by
+    /// their margin, and every box that follows a body still inside the domain by its reach;
+    /// Err names the body and the box.
     fn check_bodies(&self) -> Result<(), BlowUp> {
-        let n = self.levels.len();
-        let fine = &self.levels[n - 1];
-        let s = &fine.solver;
-        if let Some(z) = fine.zone_now() {
-            let inner = z.grown(-self.body_margin);
+        for (k, margin) in self.body_margins.iter().enumerate() {
+            let s = &self.levels[k].solver;
+            let Some(z) = self.levels[k + 1].zone_now() else {
+                continue;
+            };
             for body in &s.bodies {
-                if let Some(g) = body.range().find(|&g| !inner.contains(s.parts.x[g])) {
-                    let x = s.parts.x[g];
+                let (lo, hi) = reach_box(body, body.x, body.range().map(|g| s.parts.x[g]), *margin);
+                if !(z.contains(lo) && z.contains(hi)) {
                     return Err(BlowUp {
                         step: s.step,
                         t: s.t,
-                        id: s.parts.id[g],
+                        id: s.parts.id[body.first],
                         what: format!(
-                            "(a ghost of body `{}`) at ({:.4e}, {:.4e}) m left refinement.boxes[{}] (now [{:.4}, {:.4}]–[{:.4}, {:.4}] m) shrunk by {:.4e} m: the finest level no longer carries the body (refinement.follow, or larger boxes)",
-                            body.name, x.x, x.y, n - 2, z.lo.x, z.lo.y, z.hi.x, z.hi.y, self.body_margin
+                            "(the first level-{k} ghost of body `{}`): where that level's fluid may see the body, grown by (1 + overlap) · 2h of level {k} ({margin:.4e} m), [{:.4}, {:.4}]–[{:.4}, {:.4}] m, left refinement.boxes[{k}] (now [{:.4}, {:.4}]–[{:.4}, {:.4}] m): the finest level no longer carries the body alone (refinement.follow, or larger boxes)",
+                            body.name, lo.x, lo.y, hi.x, hi.y, z.lo.x, z.lo.y, z.hi.x, z.hi.y
                         ),
                     });
                 }

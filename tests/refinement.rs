@@ -340,7 +340,7 @@ fn towed_refined(sets: &[&str]) -> (Case, Refinement) {
     let mut all = vec!["bodies[0].head=[0.9,0.74]"];
     all.extend_from_slice(sets);
     let case = common::load("cases/fish_towed.toml", &all);
-    let mut r = Refinement::new(vec![zone([0.40, 0.55], [1.04, 0.93])]);
+    let mut r = Refinement::new(vec![zone([0.39, 0.55], [1.04, 0.93])]);
     r.follow = Some("fish".into());
     (case, r)
 }
