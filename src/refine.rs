@@ -429,17 +429,13 @@ fn reach_box(body: &crate::body::Body, head: V2, ghosts: impl Iterator<Item = V2
         qlo = qlo.min(q.x);
         qhi = qhi.max(q.x);
     }
-    let (lo, hi) = (
-        V2::new(qlo - margin, flo.y - margin),
-        V2::new(qhi + margin, fhi.y + margin),
-    );
-    let (mut a, mut b) = (V2::repeat(f64::INFINITY), V2::repeat(f64::NEG_INFINITY));
-    for q in [lo, V2::new(lo.x, hi.y), hi, V2::new(hi.x, lo.y)] {
-        let r = head + body.to_lab_vec(q);
-        a = a.inf(&r);
-        b = b.sup(&r);
-    }
-    (a, b)
+    body.lab_box(
+        head,
+        (
+            V2::new(qlo - margin, flo.y - margin),
+            V2::new(qhi + margin, fhi.y + margin),
+        ),
+    )
 }
 
 /// `reach_box` of a body at its initial head over 16 phases of its undulation.
@@ -661,21 +657,24 @@ impl Hierarchy {
         self.check_bodies()
     }
 
-    /// Every level's right-hand side (`Solver::rhs`) and force on its bodies, then every
-    /// level's copy of a body takes the finest level's force (the only level whose active fluid
-    /// reaches the body, `check`), and all copies their accelerations: they move as one.
+    /// Every level's right-hand side (`Solver::rhs`) and the finest level's force on its bodies
+    /// (the only level whose active fluid reaches them, `check`); every coarser copy of a body
+    /// takes that force, and all copies their accelerations: they move as one.
     /// Returns each level's largest |du/dt| and its particle.
     fn evaluate(&mut self) -> Vec<(f64, usize)> {
+        let n = self.levels.len();
         let out: Vec<(f64, usize)> = self
             .levels
             .iter_mut()
-            .map(|l| {
+            .enumerate()
+            .map(|(k, l)| {
                 let r = l.solver.rhs();
-                l.solver.body_forces();
+                if k == n - 1 {
+                    l.solver.body_forces();
+                }
                 r
             })
             .collect();
-        let n = self.levels.len();
         let (coarse, fine) = self.levels.split_at_mut(n - 1);
         for l in coarse {
             for (b, f) in l.solver.bodies.iter_mut().zip(&fine[0].solver.bodies) {
@@ -873,14 +872,12 @@ impl Hierarchy {
                 }
             });
         }
-        // Level 0's walls, then the bodies as the finest level carries them.
+        // Level 0's walls, then the bodies as the finest level carries them; the view numbers
+        // its particles 0, 1, … in order.
         let ghost = |parts: &mut Particles, p: &Particles, i: usize| {
-            parts.push(p.kind[i], p.x[i], p.u[i], p.rho[i], p.p[i], p.m[i]);
+            copy_particle(p, i, parts);
             let m = parts.len() - 1;
-            parts.body[m] = p.body[i];
-            parts.no_slip[m] = p.no_slip[i];
-            parts.u_visc[m] = p.u_visc[i];
-            parts.a_ghost[m] = p.a_ghost[i];
+            parts.id[m] = m as u32;
         };
         let s0 = &self.levels[0].solver;
         let p0 = &s0.parts;

@@ -567,11 +567,15 @@ impl Body {
 
     /// Lab bounding box of the body at its initial position, grown by `margin` (m).
     pub fn bounding_box(&self, margin: f64) -> (V2, V2) {
-        let (ylo, yhi) = self.frame_box(margin);
+        self.lab_box(self.x0, self.frame_box(margin))
+    }
+
+    /// Lab bounding box (m) of the body-frame box (lo, hi) with the head at `head`.
+    pub fn lab_box(&self, head: V2, (ylo, yhi): (V2, V2)) -> (V2, V2) {
         let mut lo = V2::repeat(f64::INFINITY);
         let mut hi = V2::repeat(f64::NEG_INFINITY);
         for q in [ylo, V2::new(ylo.x, yhi.y), yhi, V2::new(yhi.x, ylo.y)] {
-            let r = self.x0 + self.to_lab_vec(q);
+            let r = head + self.to_lab_vec(q);
             lo = lo.inf(&r);
             hi = hi.sup(&r);
         }
