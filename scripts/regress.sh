@@ -44,8 +44,11 @@ for c in "${cases[@]}"; do
   fi
   t_end=$(python3 -c "print(repr(50 * $dt))")
   rm -rf "${out:?}/$name"
+  # A refined case takes no checkpoint (not built yet): its series and bodies.csv are compared.
+  ckpt=(--set "output.checkpoint_every=$t_end")
+  grep -q '^\[refinement\]' "$c" && ckpt=()
   "$bin" run "$c" --headless --out "$out/$name" \
-    --set "time.t_end=$t_end" --set "output.every=$dt" --set "output.checkpoint_every=$t_end" \
+    --set "time.t_end=$t_end" --set "output.every=$dt" "${ckpt[@]}" \
     >"$out/$name.log" 2>&1 || { echo "$name: exit $? (see $out/$name.log)"; continue; }
   echo "$name: $(wc -l <"$out/$name/series.csv") rows"
 done
