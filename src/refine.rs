@@ -327,11 +327,7 @@ pub fn check(case: &Case, r: &Refinement) -> Result<(), CaseError> {
                 "the lower corner (min) must be finite and below and left of the upper (max), m",
             ));
         }
-        let dx_f = dx0 / f64::powi(2.0, k as i32 + 1);
-        let dx_c = 2.0 * dx_f;
-        // The band and the margin fine particles travel beyond it before they are deleted.
-        let band = 2.0 * hr * dx_f + 3.0 * dx_f;
-        let clear = 2.0 * hr * dx_c;
+        let (band, clear) = band_and_clear(hr, dx0 / f64::powi(2.0, k as i32 + 1));
         // The band plus the coarse support stay inside the domain, off walls and the layer.
         // A box following a body is checked at every step instead (`Hierarchy::step`).
         let ends = if r.follow.is_some() { 1 } else { 2 };
@@ -408,6 +404,13 @@ pub fn check(case: &Case, r: &Refinement) -> Result<(), CaseError> {
         }
     }
     Ok(())
+}
+
+/// Round box B_k of a level at Δx `dx_f` (m): the band with the margin fine particles travel
+/// beyond it before they are deleted, 2h_k + 3Δx_k, and the coarse level's kernel support beyond
+/// that, 2h_{k−1}; a box keeps both inside the domain, off walls and the absorbing layer.
+fn band_and_clear(h_over_dx: f64, dx_f: f64) -> (f64, f64) {
+    (2.0 * h_over_dx * dx_f + 3.0 * dx_f, 2.0 * h_over_dx * 2.0 * dx_f)
 }
 
 /// How far inside box B_{k+1} level k's ghosts of a body stay (m): a kernel support of level k
@@ -503,7 +506,7 @@ impl Hierarchy {
                 Solver::with_bodies(crate::setup::params(&c), crate::setup::domain(&c), parts, bodies)
             };
             let next_id = solver.parts.id.iter().copied().max().map_or(0, |m| m + 1);
-            let clear = 2.0 * hr * 2.0 * dx;
+            let (band_width, clear) = band_and_clear(hr, dx);
             levels.push(Level {
                 solver,
                 zone,
@@ -516,7 +519,7 @@ impl Hierarchy {
                     .follow
                     .as_ref()
                     .and_then(|n| case.bodies.iter().position(|b| &b.name == n)),
-                reach: 2.0 * hr * dx + 3.0 * dx + clear + case.domain.absorbing_layer,
+                reach: band_width + clear + case.domain.absorbing_layer,
             });
         }
         let n = levels.len();
