@@ -919,7 +919,7 @@ impl Default for InitialCfg {
 /// band and the coarse support, must lie inside the domain, clear of walls and the absorbing
 /// layer, at t = 0 and at t_end (a box following a body: at every step). Every body lies inside
 /// the finest box, clear of each coarser level's active fluid; the finest level gives its force.
-/// Not yet with checkpoints. A box that meets a free surface is not handled yet (not refused:
+/// A box that meets a free surface is not handled yet (not refused:
 /// keep boxes under water; docs/validation/refinement.md).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -1556,13 +1556,6 @@ impl Case {
         self.validate_bodies()?;
         if let Some(r) = &self.refinement {
             crate::refine::check(self, &r.refinement())?;
-            if let Some(e) = self.output.checkpoint_every {
-                return Err(err(
-                    "output.checkpoint_every",
-                    e,
-                    "checkpoints of a refined run are not built yet: remove it, or the [refinement] section",
-                ));
-            }
         }
         if self.diagnostics.probes.len() > MAX_ENTRIES {
             return Err(err(

@@ -245,7 +245,7 @@ fn run_case_from(
     case: &Case,
     dir: PathBuf,
     viewing: &ViewArgs,
-    resume: Option<(deltafish::scheme::Solver, deltafish::output::checkpoint::LoopState)>,
+    resume: Option<(deltafish::refine::Stepper, deltafish::output::checkpoint::LoopState)>,
 ) -> Result<run::Summary, ExitCode> {
     check_viewer_flags(viewing)?;
     deltafish::signals::install();
@@ -293,7 +293,7 @@ fn run_case_from(
             dir.display()
         )));
     }
-    let from_step = resume.as_ref().map_or(0, |(s, _)| s.step);
+    let from_step = resume.as_ref().map_or(0, |(s, _)| s.base().step);
     let mut sinks = sinks(viewing, &dir, from_step).inspect_err(|_| undo())?;
     let summary = run::run_from(case, &opts, &mut sinks, resume).map_err(|e| {
         eprintln!("error: writing the outputs in {} failed: {e}", dir.display());
@@ -629,7 +629,7 @@ fn main() -> ExitCode {
                 },
                 None => None,
             };
-            let (case, solver, lp) = match deltafish::output::checkpoint::read(&checkpoint, expect.as_ref()) {
+            let (case, stepper, lp) = match deltafish::output::checkpoint::read(&checkpoint, expect.as_ref()) {
                 Ok(r) => r,
                 Err(e) => {
                     eprintln!("error: {e}");
@@ -647,11 +647,11 @@ fn main() -> ExitCode {
             eprintln!(
                 "resuming case {} at t = {:e} s, step {} into {}",
                 case.name,
-                solver.t,
-                solver.step,
+                stepper.base().t,
+                stepper.base().step,
                 dir.display()
             );
-            match run_case_from(&case, dir, &view, Some((solver, lp))) {
+            match run_case_from(&case, dir, &view, Some((stepper, lp))) {
                 Ok(s) => exit_code(&s.ending),
                 Err(e) => e,
             }

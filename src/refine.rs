@@ -926,6 +926,65 @@ impl Hierarchy {
     }
 }
 
+/// What a run steps: one solver, or the levels of a refined case (`[refinement]`).
+pub enum Stepper {
+    One(Box<Solver>),
+    Levels(Hierarchy),
+}
+
+impl Stepper {
+    /// The case's solver, or its levels (`refine::Hierarchy::new`).
+    pub fn build(case: &Case) -> Result<Stepper, String> {
+        match &case.refinement {
+            None => Ok(Stepper::One(Box::new(crate::setup::build(case)))),
+            Some(r) => Hierarchy::new(case, &r.refinement()).map(Stepper::Levels),
+        }
+    }
+
+    /// The solver, or the coarsest level (its time and step count are the run's).
+    pub fn base(&self) -> &Solver {
+        match self {
+            Stepper::One(s) => s,
+            Stepper::Levels(h) => &h.levels[0].solver,
+        }
+    }
+
+    /// One step, never past `t_stop`.
+    pub fn step(&mut self, t_stop: f64) -> Result<(), BlowUp> {
+        match self {
+            Stepper::One(s) => integrator::step(s, t_stop),
+            Stepper::Levels(h) => h.step(t_stop),
+        }
+    }
+
+    /// Fluid particles stepped, passive ones included (–).
+    pub fn n_fluid(&self) -> usize {
+        match self {
+            Stepper::One(s) => s.parts.n_fluid,
+            Stepper::Levels(h) => h.n_fluid(),
+        }
+    }
+
+    /// `f` on the state as an output frame shows it: the solver with λ, the classes and the
+    /// normals at the current positions (`Solver::output_view`), or a refined run's view
+    /// (`Hierarchy::view`).
+    pub fn with_output<R>(&mut self, f: impl FnOnce(&Solver) -> R) -> R {
+        match self {
+            Stepper::One(s) => s.output_view(f),
+            Stepper::Levels(h) => f(&h.view()),
+        }
+    }
+
+    /// `f` on the state as the step left it (the classes its shifting used), or a refined run's
+    /// view.
+    pub fn with_state<R>(&mut self, f: impl FnOnce(&Solver) -> R) -> R {
+        match self {
+            Stepper::One(s) => f(s),
+            Stepper::Levels(h) => f(&h.view()),
+        }
+    }
+}
+
 impl Level {
     /// The role of a particle of this level at `x` (eq. 28); None: beyond the band's edge plus
     /// the parent's Δx, to be deleted.
@@ -967,6 +1026,18 @@ impl Level {
             b.first = b.first - old.n_fluid + fluid.n_fluid;
         }
         self.solver.set_particles(fluid);
+    }
+
+    /// What a checkpoint keeps of the level beyond its solver: the id its next child takes,
+    /// and per parent id whether that parent lay inside the band after the last step.
+    pub fn bookkeeping(&self) -> (u32, &[bool]) {
+        (self.next_id, &self.parents_inside)
+    }
+
+    /// Restore what `bookkeeping` gave (a checkpoint read back).
+    pub(crate) fn restore_bookkeeping(&mut self, next_id: u32, parents_inside: Vec<bool>) {
+        self.next_id = next_id;
+        self.parents_inside = parents_inside;
     }
 
     /// The box B_k at this level's time (level k ≥ 1).

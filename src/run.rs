@@ -3,74 +3,13 @@
 
 use crate::case::Case;
 use crate::diagnostics;
-use crate::integrator::{self, BlowUp};
+use crate::integrator::BlowUp;
 use crate::output::checkpoint::LoopState;
 use crate::output::{self, Finish, Sample, Sink, Start};
 pub use crate::output::{Ending, Summary};
-use crate::refine::Hierarchy;
-use crate::scheme::Solver;
-use crate::setup;
+pub use crate::refine::Stepper;
 use std::path::PathBuf;
 use std::time::Instant;
-
-/// What a run steps: one solver, or the levels of a refined case (`[refinement]`).
-pub enum Stepper {
-    One(Box<Solver>),
-    Levels(Hierarchy),
-}
-
-impl Stepper {
-    /// The case's solver, or its levels (`refine::Hierarchy::new`).
-    pub fn build(case: &Case) -> Result<Stepper, String> {
-        match &case.refinement {
-            None => Ok(Stepper::One(Box::new(setup::build(case)))),
-            Some(r) => Hierarchy::new(case, &r.refinement()).map(Stepper::Levels),
-        }
-    }
-
-    /// The solver, or the coarsest level (its time and step count are the run's).
-    pub fn base(&self) -> &Solver {
-        match self {
-            Stepper::One(s) => s,
-            Stepper::Levels(h) => &h.levels[0].solver,
-        }
-    }
-
-    /// One step, never past `t_stop`.
-    pub fn step(&mut self, t_stop: f64) -> Result<(), BlowUp> {
-        match self {
-            Stepper::One(s) => integrator::step(s, t_stop),
-            Stepper::Levels(h) => h.step(t_stop),
-        }
-    }
-
-    /// Fluid particles stepped, passive ones included (–).
-    pub fn n_fluid(&self) -> usize {
-        match self {
-            Stepper::One(s) => s.parts.n_fluid,
-            Stepper::Levels(h) => h.n_fluid(),
-        }
-    }
-
-    /// `f` on the state as an output frame shows it: the solver with λ, the classes and the
-    /// normals at the current positions (`Solver::output_view`), or a refined run's view
-    /// (`Hierarchy::view`).
-    pub fn with_output<R>(&mut self, f: impl FnOnce(&Solver) -> R) -> R {
-        match self {
-            Stepper::One(s) => s.output_view(f),
-            Stepper::Levels(h) => f(&h.view()),
-        }
-    }
-
-    /// `f` on the state as the step left it (the classes its shifting used), or a refined run's
-    /// view.
-    pub fn with_state<R>(&mut self, f: impl FnOnce(&Solver) -> R) -> R {
-        match self {
-            Stepper::One(s) => f(s),
-            Stepper::Levels(h) => f(&h.view()),
-        }
-    }
-}
 
 /// Options of one run.
 #[derive(Debug, Clone)]
@@ -94,7 +33,7 @@ pub fn run_with(case: &Case, opts: &Options, sinks: &mut [Box<dyn Sink>]) -> std
     run_from(case, opts, sinks, None)
 }
 
-/// As `run_with`, from a checkpoint's solver and loop state when `resume` is given: the series
+/// As `run_with`, from a checkpoint's run and loop state when `resume` is given: the series
 /// files are written again with the rows the checkpoint carries, then the run goes on exactly as
 /// the one that wrote it would have. The file sinks (`output::sinks_for`) come first, then
 /// `extra` (the viewers).
@@ -102,11 +41,11 @@ pub fn run_from(
     case: &Case,
     opts: &Options,
     extra: &mut [Box<dyn Sink>],
-    resume: Option<(Solver, LoopState)>,
+    resume: Option<(Stepper, LoopState)>,
 ) -> std::io::Result<Summary> {
     let resuming = resume.is_some();
     let (mut st, mut lp) = match resume {
-        Some((s, lp)) => (Stepper::One(Box::new(s)), lp),
+        Some(r) => r,
         None => (
             Stepper::build(case).map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?,
             LoopState::default(),
@@ -182,14 +121,14 @@ pub fn run_from(
         // A failing output (disk full, EIO, a vanished directory) ends the run: the other sinks
         // are still finished below, so run.json says how it ended. `step` and `sampled` see the
         // run's own solver (a refined run's coarsest level, whose bodies move and feel the force
-        // as the finest level's do, `refine::Hierarchy::evaluate`; its checkpoints are refused
-        // by `Case::validate`).
+        // as the finest level's do, `refine::Hierarchy::evaluate`); `sampled` sees every level
+        // (checkpoints).
         let mut written = sinks.iter_mut().try_for_each(|k| k.step(st.base(), &lp));
         if written.is_ok() && st.base().t >= t_out - eps {
             written = sample(&mut st, &mut sinks, true).and_then(|row| {
                 lp.rows.push(row);
                 lp.next_output += 1;
-                sinks.iter_mut().try_for_each(|k| k.sampled(st.base(), &lp))
+                sinks.iter_mut().try_for_each(|k| k.sampled(&st, &lp))
             });
         } else if written.is_ok() && live_every > 0 && st.base().step.is_multiple_of(live_every) {
             let wanted: Vec<bool> = sinks.iter_mut().map(|k| k.live_wanted()).collect();
@@ -250,6 +189,7 @@ pub fn run_from(
         let end = Finish {
             case,
             solver,
+            run: &st,
             summary: &summary,
             loop_state: &lp,
         };

@@ -135,14 +135,13 @@ fn mutated_cases_never_panic_the_loader() {
     assert!(loaded > 100, "the mutations are too heavy: {loaded} of {tries} loaded");
 }
 
-#[test]
-fn mutated_checkpoint_headers_never_panic_the_reader() {
-    let dir = std::env::temp_dir().join(format!("deltafish-fuzz-ckpt-{}", std::process::id()));
-    let sets: Vec<String> = ["time.t_end=0.02", "output.every=0.01", "output.checkpoint_every=0.02"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    let case = deltafish::setup::load(std::path::Path::new("cases/taylor_green.toml"), &sets).unwrap();
+/// Mutate one to two header fields of the only checkpoint a run of `case_path` with `sets`
+/// leaves (a refined run's: fields of its first finer level too), 300 times; the reader must
+/// never panic and must refuse most of them.
+fn mutate_checkpoint_headers(tag: &str, case_path: &str, sets: &[&str]) {
+    let dir = std::env::temp_dir().join(format!("deltafish-fuzz-ckpt-{tag}-{}", std::process::id()));
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let case = deltafish::setup::load(std::path::Path::new(case_path), &sets).unwrap();
     let opts = deltafish::run::Options {
         out_dir: Some(dir.clone()),
         progress: false,
@@ -151,7 +150,17 @@ fn mutated_checkpoint_headers_never_panic_the_reader() {
     deltafish::run::run(&case, &opts).unwrap();
     let (good, nl) = only_checkpoint(&dir);
     let header: serde_json::Value = serde_json::from_slice(&good[..nl]).unwrap();
-    let fields: Vec<String> = header.as_object().unwrap().keys().cloned().collect();
+    let mut fields: Vec<(String, Option<String>)> =
+        header.as_object().unwrap().keys().map(|k| (k.clone(), None)).collect();
+    if let Some(level) = header["finer"].get(0) {
+        fields.extend(
+            level
+                .as_object()
+                .unwrap()
+                .keys()
+                .map(|k| ("finer".to_string(), Some(k.clone()))),
+        );
+    }
     let values: Vec<serde_json::Value> = vec![
         0.into(),
         (-1).into(),
@@ -172,8 +181,17 @@ fn mutated_checkpoint_headers_never_panic_the_reader() {
     for _ in 0..300 {
         let mut h = header.clone();
         for _ in 0..rng.gen_range(1..3) {
-            let f = &fields[rng.gen_range(0..fields.len())];
-            h[f] = values[rng.gen_range(0..values.len())].clone();
+            let (f, sub) = &fields[rng.gen_range(0..fields.len())];
+            let v = values[rng.gen_range(0..values.len())].clone();
+            match sub {
+                None => h[f] = v,
+                // (unless this round already replaced the level list itself)
+                Some(g) => {
+                    if let Some(level) = h[f].get_mut(0).filter(|l| l.is_object()) {
+                        level[g] = v;
+                    }
+                }
+            }
         }
         let mut bytes = serde_json::to_vec(&h).unwrap();
         bytes.extend_from_slice(&good[nl..good.len() - 8]);
@@ -190,6 +208,30 @@ fn mutated_checkpoint_headers_never_panic_the_reader() {
             Err(_) => panic!("the checkpoint reader panicked on header {h}"),
         }
     }
+    eprintln!("fuzz {tag}: {refused} of 300 mutated checkpoint headers refused, none panicked");
     assert!(refused > 250, "{refused} of 300 refused");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn mutated_checkpoint_headers_never_panic_the_reader() {
+    mutate_checkpoint_headers(
+        "tg",
+        "cases/taylor_green.toml",
+        &["time.t_end=0.02", "output.every=0.01", "output.checkpoint_every=0.02"],
+    );
+}
+
+#[test]
+fn mutated_headers_of_a_refined_checkpoint_never_panic_the_reader() {
+    mutate_checkpoint_headers(
+        "refined",
+        "cases/taylor_green_refined.toml",
+        &[
+            "time.t_end=0.02",
+            "output.every=0.01",
+            "output.checkpoint_every=0.02",
+            "refinement.velocity=[0.5, 0.3]",
+        ],
+    );
 }

@@ -1,6 +1,7 @@
 //! Exact restart (issue 6): N steps, checkpoint, resume for N more gives series and final state
 //! bitwise equal to 2N uninterrupted steps — on Taylor–Green and on the fish (bodies, free
-//! surge, the thin-body cut) — and a checkpoint from another case or version is refused.
+//! surge, the thin-body cut), on refined runs (a moving box, a box following the fish) — and a
+//! checkpoint from another case or version is refused.
 
 use deltafish::case::Case;
 use deltafish::run::{self, Options};
@@ -40,14 +41,10 @@ fn restart_is_exact(tag: &str, path: &str, sets: &[&str], files: &[&str]) {
     let cps = checkpoints(&whole);
     assert_eq!(cps.len(), 2, "a checkpoint half-way and one at the end: {cps:?}");
     let half = tmp(&format!("{tag}-resumed"));
-    let (c2, solver, lp) = deltafish::output::checkpoint::read(&cps[0], Some(&case)).unwrap();
-    assert!(
-        solver.step > 0 && solver.step < s.steps,
-        "checkpoint at step {} of {}",
-        solver.step,
-        s.steps
-    );
-    let s2 = run::run_from(&c2, &opts(&half), &mut [], Some((solver, lp))).unwrap();
+    let (c2, st, lp) = deltafish::output::checkpoint::read(&cps[0], Some(&case)).unwrap();
+    let step = st.base().step;
+    assert!(step > 0 && step < s.steps, "checkpoint at step {step} of {}", s.steps);
+    let s2 = run::run_from(&c2, &opts(&half), &mut [], Some((st, lp))).unwrap();
     assert_eq!(s2.steps, s.steps);
     assert_eq!(s2.rows.len(), s.rows.len());
     for (a, b) in s.rows.iter().zip(&s2.rows) {
@@ -114,6 +111,40 @@ fn a_fish_free_in_yaw_restarts_bit_for_bit() {
             "output.checkpoint_every=0.0556",
             "discretisation.dx=0.0148",
             "bodies[0].free=[\"x\", \"y\", \"yaw\"]",
+        ],
+        &["series.csv", "bodies.csv"],
+    );
+}
+
+#[test]
+fn a_refined_run_whose_box_moves_restarts_bit_for_bit() {
+    // The box crosses the lattice at 0.5 m/s: children made and fine particles deleted between
+    // the checkpoint and the end, so the levels' counts, ids, roles and the parents' flags go
+    // through the checkpoint (and a level whose lists a creation left stale).
+    restart_is_exact(
+        "tg-refined",
+        "cases/taylor_green_refined.toml",
+        &[
+            "time.t_end=0.1",
+            "output.every=0.025",
+            "output.checkpoint_every=0.05",
+            "refinement.velocity=[0.5, 0.3]",
+        ],
+        &["series.csv"],
+    );
+}
+
+#[test]
+fn a_refined_fish_restarts_bit_for_bit() {
+    // Two levels following the free fish: every level's copy of the body and its ghosts.
+    restart_is_exact(
+        "fish-refined",
+        "cases/fish_refined.toml",
+        &[
+            "refinement.levels=1",
+            "time.t_end=0.0556",
+            "output.every=0.0139",
+            "output.checkpoint_every=0.0278",
         ],
         &["series.csv", "bodies.csv"],
     );

@@ -22,6 +22,7 @@ pub mod vtk;
 
 use crate::case::Case;
 use crate::diagnostics::Column;
+use crate::refine::Stepper;
 use crate::scheme::Solver;
 use checkpoint::LoopState;
 use std::io;
@@ -124,7 +125,10 @@ pub struct Sample<'a> {
 /// How the run ended, for `finish`.
 pub struct Finish<'a> {
     pub case: &'a Case,
+    /// The solver, or a refined run's view (`refine::Hierarchy::view`).
     pub solver: &'a Solver,
+    /// What the run stepped (an interrupt's final checkpoint needs every level).
+    pub run: &'a Stepper,
     pub summary: &'a Summary,
     /// The run loop's state where it stopped (an interrupt's final checkpoint needs it).
     pub loop_state: &'a LoopState,
@@ -141,8 +145,8 @@ pub trait Sink {
         Ok(())
     }
     /// After each output time a step reached (not the run's first), with its row in
-    /// `loop_state.rows` and the run's own state back in the solver.
-    fn sampled(&mut self, _solver: &Solver, _loop_state: &LoopState) -> io::Result<()> {
+    /// `loop_state.rows` and the run's own state back in the solver (or the levels).
+    fn sampled(&mut self, _run: &Stepper, _loop_state: &LoopState) -> io::Result<()> {
         Ok(())
     }
     /// Whether the sink takes a live frame now (a live viewer with room for one; a sink that
