@@ -23,9 +23,9 @@ if [ "${1:-}" = "--compare" ]; then
       if cmp -s "$f" "$g"; then echo "same    $name"
       elif cmp -s <(tail -n +2 "$f" | head -c -8) <(tail -n +2 "$g" | head -c -8); then
         # The JSON header line holds the resolved case's text (a new field's default, or a new
-        # spelling of the same case, changes it, not the state), and the last 8 bytes are the
-        # checksum of everything, that line included.
-        echo "same    $name (state; the header's case text differs)"
+        # spelling of the same case, changes it, not the state) and the format's own fields,
+        # and the last 8 bytes are the checksum of everything, that line included.
+        echo "same    $name (state; the header differs)"
       else echo "DIFFERS $name"; bad=1; fi
     done
   done
@@ -44,11 +44,15 @@ for c in "${cases[@]}"; do
   fi
   t_end=$(python3 -c "print(repr(50 * $dt))")
   rm -rf "${out:?}/$name"
-  # A refined case takes no checkpoint (not built yet): its series and bodies.csv are compared.
-  ckpt=(--set "output.checkpoint_every=$t_end")
-  grep -q '^\[refinement\]' "$c" && ckpt=()
-  "$bin" run "$c" --headless --out "$out/$name" \
-    --set "time.t_end=$t_end" --set "output.every=$dt" "${ckpt[@]}" \
-    >"$out/$name.log" 2>&1 || { echo "$name: exit $? (see $out/$name.log)"; continue; }
+  # A build that refuses a refined case's checkpoint (exit 2) runs it without one; the
+  # comparison then covers its series and bodies.csv.
+  run=("$bin" run "$c" --headless --out "$out/$name" --set "time.t_end=$t_end" --set "output.every=$dt")
+  code=0
+  "${run[@]}" --set "output.checkpoint_every=$t_end" >"$out/$name.log" 2>&1 || code=$?
+  if [ $code = 2 ] && grep -q '^\[refinement\]' "$c"; then
+    code=0
+    "${run[@]}" >"$out/$name.log" 2>&1 || code=$?
+  fi
+  [ $code = 0 ] || { echo "$name: exit $code (see $out/$name.log)"; continue; }
   echo "$name: $(wc -l <"$out/$name/series.csv") rows"
 done
