@@ -103,7 +103,7 @@ impl Refinement {
 }
 
 /// Counts of what the refinement did (cumulative).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct RefineStats {
     /// Fine particles created in the bands.
     pub created: u64,
@@ -149,6 +149,24 @@ pub struct Hierarchy {
     /// Per level k below the finest, how far inside B_{k+1} its ghosts of every body stay (m):
     /// (1 + overlap) · 2h_k, so that only the finest level's active fluid sees a body.
     body_margins: Vec<f64>,
+    /// Each level's fluid mass at t = 0 (kg/m).
+    initial_masses: Vec<f64>,
+}
+
+/// One level of a refined run as run.json reports it at the end.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct LevelCounts {
+    pub level: usize,
+    /// Particle spacing (m).
+    pub dx_m: f64,
+    /// Fluid particles, and of them active, band and shadow ones (–).
+    pub fluid: usize,
+    pub active: usize,
+    pub band: usize,
+    pub shadow: usize,
+    /// The level's fluid mass, passive particles included, now and at t = 0 (kg/m).
+    pub mass_kg_per_m: f64,
+    pub initial_mass_kg_per_m: f64,
 }
 
 /// The most refinement levels beyond the case's own (–).
@@ -536,6 +554,7 @@ impl Hierarchy {
             levels,
             gap: r.gap,
             stats: RefineStats::default(),
+            initial_masses: Vec::new(),
             body_margins: (0..n - 1)
                 .map(|k| body_margin(r.overlap, hr, case.discretisation.dx / f64::powi(2.0, k as i32)))
                 .collect(),
@@ -560,6 +579,7 @@ impl Hierarchy {
         for l in &mut h.levels {
             l.solver.surface(None);
         }
+        h.initial_masses = h.masses();
         Ok(h)
     }
 
@@ -915,6 +935,30 @@ impl Hierarchy {
     /// Fluid particles of every level (–).
     pub fn n_fluid(&self) -> usize {
         self.levels.iter().map(|l| l.solver.parts.n_fluid).sum()
+    }
+
+    /// Each level's particles by role and its mass now and at t = 0.
+    pub fn level_counts(&self) -> Vec<LevelCounts> {
+        self.levels
+            .iter()
+            .zip(self.masses())
+            .zip(&self.initial_masses)
+            .enumerate()
+            .map(|(k, ((l, mass), &m0))| {
+                let p = &l.solver.parts;
+                let count = |r: Role| p.role[..p.n_fluid].iter().filter(|&&x| x == r).count();
+                LevelCounts {
+                    level: k,
+                    dx_m: l.solver.params.dx,
+                    fluid: p.n_fluid,
+                    active: count(Role::Active),
+                    band: count(Role::Band),
+                    shadow: count(Role::Shadow),
+                    mass_kg_per_m: mass,
+                    initial_mass_kg_per_m: m0,
+                }
+            })
+            .collect()
     }
 
     /// Total mass of each level's fluid (kg per metre of span).

@@ -501,3 +501,43 @@ fn refinement_levels_keeps_the_first_boxes_and_zero_is_the_uniform_run() {
         .to_string();
     assert!(e.contains("`refinement.levels` = 4") && e.contains("at most"), "{e}");
 }
+
+#[test]
+fn run_json_reports_each_level_and_the_fine_count_follows_the_counters() {
+    // The box crosses the lattice, so children are made and fine particles deleted.
+    let sets = ["time.t_end=0.1", "output.every=0.05", "refinement.velocity=[0.5, 0.3]"];
+    let case = common::load("cases/taylor_green_refined.toml", &sets);
+    let start = Hierarchy::new(&case, &case.refinement.as_ref().unwrap().refinement()).unwrap();
+    let n0 = start.levels[1].solver.parts.n_fluid as i64;
+    let dir = common::tmp("refinement", "run-json");
+    let opts = deltafish::run::Options {
+        out_dir: Some(dir.clone()),
+        progress: false,
+        max_steps: None,
+    };
+    deltafish::run::run(&case, &opts).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
+    let r = &v["refinement"];
+    let c = |k: &str| r["counters"][k].as_i64().unwrap();
+    let level = |k: usize, f: &str| r["levels"][k][f].clone();
+    assert!(c("created") > 100 && c("deleted") > 100, "{r}");
+    // Every fine particle was there at the start or made since, and not deleted.
+    assert_eq!(
+        level(1, "fluid").as_i64().unwrap(),
+        n0 + c("created") - c("deleted"),
+        "{r}"
+    );
+    for k in 0..2 {
+        let n = |f: &str| level(k, f).as_i64().unwrap();
+        assert_eq!(n("active") + n("band") + n("shadow"), n("fluid"), "level {k}: {r}");
+    }
+    // The coarse level keeps every particle, so its mass to the bit; the fine level's mass moves
+    // with what the moving edges make and delete (docs/validation/refinement.md: within 5 %).
+    assert_eq!(level(0, "mass_kg_per_m"), level(0, "initial_mass_kg_per_m"));
+    let m = |f: &str| level(1, f).as_f64().unwrap();
+    assert!(
+        (m("mass_kg_per_m") / m("initial_mass_kg_per_m") - 1.0).abs() < 0.05,
+        "{r}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -1,8 +1,10 @@
 //! The run's own record: `case.toml` (the case as resolved) and `run.json` (version, git
-//! revision, threads, the derived quantities, and at the end how the run ended).
+//! revision, threads, the derived quantities, and at the end how the run ended; a refined run's
+//! levels and counters).
 
 use super::{Ending, Summary};
 use crate::case::Case;
+use crate::refine::Stepper;
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
@@ -29,7 +31,7 @@ impl super::Sink for RunRecord {
     }
 
     fn finish(&mut self, end: &super::Finish<'_>) -> std::io::Result<()> {
-        write_run_json(&self.dir, end.case, Some(end.summary))
+        write_run_json(&self.dir, end.case, Some((end.summary, end.run)))
     }
 }
 
@@ -43,7 +45,9 @@ fn git_revision() -> Option<String> {
         .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
 }
 
-fn write_run_json(dir: &Path, case: &Case, summary: Option<&Summary>) -> std::io::Result<()> {
+/// `end`: the run's summary and what it stepped, once it has ended.
+fn write_run_json(dir: &Path, case: &Case, end: Option<(&Summary, &Stepper)>) -> std::io::Result<()> {
+    let summary = end.map(|e| e.0);
     let mut v = json!({
         "deltafish_version": crate::VERSION,
         "git_revision": git_revision(),
@@ -70,6 +74,13 @@ fn write_run_json(dir: &Path, case: &Case, summary: Option<&Summary>) -> std::io
                 "live_frames_skipped": l.skipped,
             });
         }
+    }
+    // A refined run: each level's particles by role and its mass, and what the refinement did.
+    if let Some((_, Stepper::Levels(h))) = end {
+        v["refinement"] = json!({
+            "levels": h.level_counts(),
+            "counters": h.stats,
+        });
     }
     // The manifest (output::lock): at the start the files the run writes first, at the end
     // every output file in the directory (the next run clears exactly these).
