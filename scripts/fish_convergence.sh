@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# The convergence study of the fish's cruising speed: cases/fish_refined.toml with 1, 2 and 3
+# levels of refinement round the body (L/Δx 50, 100 and 200 at the body, L/Δx 25 in the tank),
+# only `refinement.levels` changing between the runs, then the Richardson estimate and its band
+# (scripts/richardson.py). A checkpoint every period: run it again after an interruption and each
+# run resumes from its newest checkpoint (bit for bit).
+# Usage: scripts/fish_convergence.sh [PERIODS] [LEVELS...] [-- --set KEY=VALUE ...]
+#   PERIODS: tail-beat periods (default 10, in the case's 8 L tank; up to 16 in a 12 L tank, and
+#   0.25 m more per period beyond, so that the fish and its boxes stay clear of the far wall);
+#   LEVELS: which runs (default 1 2 3); after --, overrides for every run, e.g.
+#   `-- --set fluid.c0_factor=20` for the sound-speed study.
+# Results: out/convergence/<tag>/L<K>/bodies.csv. Cost (one thread, ten periods): levels 1 about
+# 7 min, 2 about 29 min, 3 about 67 min on two threads (docs/validation/fish.md).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+periods=${1:-10}
+shift || true
+levels=()
+while [ $# -gt 0 ] && [ "$1" != "--" ]; do levels+=("$1"); shift; done
+[ "${1:-}" = "--" ] && shift
+[ ${#levels[@]} -gt 0 ] || levels=(1 2 3)
+extra=("$@")
+t_end=$(python3 -c "print(round($periods * 0.278, 6))")
+length=$(python3 -c "p = $periods; print(2.96 if p <= 10 else round(4.44 + 0.25 * max(0, p - 16), 4))")
+tag=$(printf '%s' "p$periods ${extra[*]:-}" | tr -c 'A-Za-z0-9._=-' '_')
+cargo build --release -q
+for k in "${levels[@]}"; do
+  out=out/convergence/$tag/L$k
+  sets=(--set refinement.levels="$k" --set "domain.max=[$length, 1.48]" --set time.t_end="$t_end"
+        --set output.checkpoint_every=0.278 "${extra[@]}")
+  last=$(ls "$out"/checkpoints/*.dfc 2>/dev/null | sort | tail -1 || true)
+  if [ -f "$out/.done" ]; then
+    echo "levels $k: finished run in $out"
+  elif [ -n "$last" ]; then
+    echo "levels $k: resuming from $last"
+    ./target/release/deltafish resume "$last" --headless >/dev/null
+    touch "$out/.done"
+  else
+    echo "levels $k: running into $out"
+    rm -rf "$out"
+    ./target/release/deltafish run cases/fish_refined.toml --headless --out "$out" "${sets[@]}" >/dev/null
+    touch "$out/.done"
+  fi
+done
+if [ ${#levels[@]} = 3 ]; then
+  python3 scripts/richardson.py "out/convergence/$tag/L${levels[0]}" "out/convergence/$tag/L${levels[1]}" \
+    "out/convergence/$tag/L${levels[2]}"
+fi
