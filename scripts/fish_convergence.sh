@@ -5,15 +5,17 @@
 # (scripts/richardson.py). A checkpoint every period: run it again after an interruption and each
 # run resumes from its newest checkpoint (bit for bit).
 # Usage: scripts/fish_convergence.sh [PERIODS] [LEVELS...] [-- --set KEY=VALUE ...]
-#   PERIODS: tail-beat periods (default 10, in the case's 8 L tank; up to 16 in a 12 L tank, and
-#   0.25 m more per period beyond, so that the fish and its boxes stay clear of the far wall);
+#   PERIODS: tail-beat periods (default 16, in a 12 L tank: the L/Δx 100 fish settles within ±1 %
+#   from period 11 on; 10 or fewer in the case's 8 L tank, and 0.25 m more tank per period beyond
+#   16, so that the fish and its boxes stay clear of the far wall);
 #   LEVELS: which runs (default 1 2 3); after --, overrides for every run, e.g.
 #   `-- --set fluid.c0_factor=20` for the sound-speed study.
-# Results: out/convergence/<tag>/L<K>/bodies.csv. Cost (one thread, ten periods): levels 1 about
-# 7 min, 2 about 29 min, 3 about 67 min on two threads (docs/validation/fish.md).
+# Results: out/convergence/<tag>/L<K>/bodies.csv. Cost measured on a shared 2-core machine: ten
+# periods in the 8 L tank, levels 1 about 7 min and 2 about 29 min on one thread, 3 85 min on two;
+# 16 periods in the 12 L tank, levels 2 71 min on one thread (docs/validation/fish.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-periods=${1:-10}
+periods=${1:-16}
 shift || true
 levels=()
 while [ $# -gt 0 ] && [ "$1" != "--" ]; do levels+=("$1"); shift; done
