@@ -85,6 +85,8 @@ struct SolverFields {
     builds: u64,
     n: usize,
     n_fluid: usize,
+    /// Build positions stored: n, or 0 when the particle set changed after the lists were built.
+    built: usize,
 }
 
 impl SolverFields {
@@ -98,6 +100,7 @@ impl SolverFields {
             builds: s.nl.builds,
             n: s.parts.len(),
             n_fluid: s.parts.n_fluid,
+            built: s.nl.build_positions().len(),
         }
     }
 
@@ -115,8 +118,6 @@ impl SolverFields {
 struct LevelHeader {
     #[serde(flatten)]
     s: SolverFields,
-    /// Build positions stored: n, or 0 when the particle set changed after the lists were built.
-    built: usize,
     next_id: u64,
     parents: usize,
 }
@@ -251,7 +252,6 @@ pub fn write(path: &Path, case: &Case, st: &Stepper, lp: &LoopState) -> std::io:
                     let (s, (next_id, parents)) = (&l.solver, l.bookkeeping());
                     LevelHeader {
                         s: SolverFields::of(s),
-                        built: s.nl.build_positions().len(),
                         next_id: next_id as u64,
                         parents: parents.len(),
                     }
@@ -581,7 +581,8 @@ pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Stepper, L
         let rows = m(h.series_rows, 8)?
             .checked_mul(h.series_cols as u64)?
             .checked_add(m(h.body_rows, 8)?.checked_mul(h.body_cols as u64)?)?;
-        let mut total = m(h.s.n, PARTICLE_BYTES + BUILD_BYTES)?
+        let mut total = m(h.s.n, PARTICLE_BYTES)?
+            .checked_add(m(h.s.built, BUILD_BYTES)?)?
             .checked_add(bodies)?
             .checked_add(m(h.roles, ROLE_BYTES)?)?
             .checked_add(rows)?
@@ -589,7 +590,7 @@ pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Stepper, L
         for l in &h.finer {
             let level = m(l.s.n, PARTICLE_BYTES)?
                 .checked_add(m(l.s.n_fluid, ROLE_BYTES)?)?
-                .checked_add(m(l.built, BUILD_BYTES)?)?
+                .checked_add(m(l.s.built, BUILD_BYTES)?)?
                 .checked_add(bodies)?
                 .checked_add(m(l.parents, PARENT_BYTES)?)?;
             total = total.checked_add(level)?;
@@ -655,10 +656,12 @@ pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Stepper, L
     if h.finer.len() != levels
         || st.base().bodies.len() != h.bodies
         || h.roles != if levels > 0 { h.s.n_fluid } else { 0 }
-        || h.finer.iter().any(|l| l.built != 0 && l.built != l.s.n)
+        || std::iter::once(&h.s)
+            .chain(h.finer.iter().map(|l| &l.s))
+            .any(|s| s.built != 0 && s.built != s.n)
     {
         return Err(fmt(&format!(
-            "{} finer levels, {} bodies and {} roles; its case builds {levels} finer levels and {} bodies",
+            "{} finer levels, {} bodies and {} roles (or build positions neither 0 nor n); its case builds {levels} finer levels and {} bodies",
             h.finer.len(),
             h.bodies,
             h.roles,
@@ -678,7 +681,7 @@ pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Stepper, L
             Stepper::Levels(hy) => &mut hy.levels[0].solver,
         };
         let mut parts = read_particles(&mut r, h.s.n, h.s.n_fluid, &s0.parts, true, h.s.n as u64, &reach).map_err(e)?;
-        let x_build = read_build_positions(&mut r, h.s.n, &reach).map_err(e)?;
+        let x_build = read_build_positions(&mut r, h.s.built, &reach).map_err(e)?;
         let mut bodies = s0.bodies.clone();
         read_bodies(&mut r, &mut bodies).map_err(e)?;
         parts.role = read_roles(&mut r, h.roles).map_err(e)?;
@@ -702,7 +705,7 @@ pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Stepper, L
             let mut parts =
                 read_particles(&mut r, lh.s.n, lh.s.n_fluid, &s.parts, false, lh.next_id, &reach).map_err(at)?;
             parts.role = read_roles(&mut r, lh.s.n_fluid).map_err(at)?;
-            let x_build = read_build_positions(&mut r, lh.built, &reach).map_err(at)?;
+            let x_build = read_build_positions(&mut r, lh.s.built, &reach).map_err(at)?;
             let mut bodies = s.bodies.clone();
             read_bodies(&mut r, &mut bodies).map_err(at)?;
             restore(s, parts, bodies, &lh.s, h.t, h.step, &x_build).map_err(at)?;
