@@ -103,7 +103,7 @@ impl Refinement {
 }
 
 /// Counts of what the refinement did (cumulative).
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RefineStats {
     /// Fine particles created in the bands.
     pub created: u64,

@@ -68,10 +68,10 @@ struct Header {
     body_rows: usize,
     body_cols: usize,
     /// A refined run: level 0's roles (its n_fluid; 0 for one solver), the finer levels, and
-    /// the refinement's counters (created, deleted, suppressed, shepard, orphaned).
+    /// the refinement's counters.
     roles: usize,
     finer: Vec<LevelHeader>,
-    refine_stats: [u64; 5],
+    refine_stats: RefineStats,
 }
 
 /// A solver's state beside its particles (its time and step are the run's).
@@ -278,13 +278,7 @@ pub fn write(path: &Path, case: &Case, st: &Stepper, lp: &LoopState) -> std::io:
         body_cols: width(&lp.body_rows),
         roles: p.role.len(),
         finer,
-        refine_stats: [
-            stats.created,
-            stats.deleted,
-            stats.suppressed,
-            stats.shepard,
-            stats.orphaned,
-        ],
+        refine_stats: stats,
     };
     let mut w = W(serde_json::to_vec(&h).unwrap());
     w.0.push(b'\n');
@@ -688,13 +682,7 @@ pub fn read(path: &Path, expect_case: Option<&Case>) -> Result<(Case, Stepper, L
         restore(s0, parts, bodies, &h.s, h.t, h.step, &x_build).map_err(e)?;
     }
     if let Stepper::Levels(hy) = &mut st {
-        hy.stats = RefineStats {
-            created: h.refine_stats[0],
-            deleted: h.refine_stats[1],
-            suppressed: h.refine_stats[2],
-            shepard: h.refine_stats[3],
-            orphaned: h.refine_stats[4],
-        };
+        hy.stats = h.refine_stats;
         for (k, lh) in h.finer.iter().enumerate() {
             let l = &mut hy.levels[k + 1];
             let at = |m: String| fmt(&format!("level {}: {m}", k + 1));
