@@ -9,6 +9,7 @@
 # Results: out/cruise/dx<DX>/bodies.csv (a finished run is only summarised again).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. scripts/resumable.sh
 dx=${1:-0.0074}
 periods=${2:-16}
 seed=${3:-1}
@@ -17,16 +18,5 @@ t_end=$(python3 -c "print(round($periods * 0.278, 6))")
 cargo build --release -q
 sets=(--set discretisation.dx="$dx" --set 'domain.max=[4.44, 1.48]' --set time.t_end="$t_end"
       --set initial.seed="$seed" --set output.checkpoint_every=0.278)
-last=$(ls "$out"/checkpoints/*.dfc 2>/dev/null | sort | tail -1 || true)
-if [ -f "$out/.done" ]; then
-  echo "finished run in $out"
-elif [ -n "$last" ]; then
-  echo "resuming from $last"
-  ./target/release/deltafish resume "$last" --headless >/dev/null
-  touch "$out/.done"
-else
-  rm -rf "$out"
-  ./target/release/deltafish run cases/fish.toml --headless --out "$out" "${sets[@]}" >/dev/null
-  touch "$out/.done"
-fi
+resumable_run "$out" cases/fish.toml "${sets[@]}"
 python3 scripts/cycle_means.py "$out" --settle 0.01

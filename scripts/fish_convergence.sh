@@ -15,6 +15,7 @@
 # 16 periods in the 12 L tank, levels 2 71 min on one thread (docs/validation/fish.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. scripts/resumable.sh
 periods=${1:-16}
 shift || true
 levels=()
@@ -30,19 +31,8 @@ for k in "${levels[@]}"; do
   out=out/convergence/$tag/L$k
   sets=(--set refinement.levels="$k" --set "domain.max=[$length, 1.48]" --set time.t_end="$t_end"
         --set output.checkpoint_every=0.278 "${extra[@]}")
-  last=$(ls "$out"/checkpoints/*.dfc 2>/dev/null | sort | tail -1 || true)
-  if [ -f "$out/.done" ]; then
-    echo "levels $k: finished run in $out"
-  elif [ -n "$last" ]; then
-    echo "levels $k: resuming from $last"
-    ./target/release/deltafish resume "$last" --headless >/dev/null
-    touch "$out/.done"
-  else
-    echo "levels $k: running into $out"
-    rm -rf "$out"
-    ./target/release/deltafish run cases/fish_refined.toml --headless --out "$out" "${sets[@]}" >/dev/null
-    touch "$out/.done"
-  fi
+  echo "levels $k:"
+  resumable_run "$out" cases/fish_refined.toml "${sets[@]}"
 done
 if [ ${#levels[@]} = 3 ]; then
   python3 scripts/richardson.py "out/convergence/$tag/L${levels[0]}" "out/convergence/$tag/L${levels[1]}" \

@@ -313,13 +313,21 @@ fn run_case_from(
             dir.display()
         ),
     }
+    // A resumed run that was already at its end takes no step: no rate to give.
+    let rate = if summary.particle_steps_per_second > 0.0 {
+        format!(
+            "{:.3e} particle-steps/s ({:.2} µs per particle-step)",
+            summary.particle_steps_per_second,
+            1e6 / summary.particle_steps_per_second
+        )
+    } else {
+        "no step taken".to_string()
+    };
     eprintln!(
-        "{} steps, {} fluid particles, {:.1} s wall, {:.3e} particle-steps/s ({:.2} µs per particle-step); output in {}",
+        "{} steps, {} fluid particles, {:.1} s wall, {rate}; output in {}",
         summary.steps,
         summary.n_fluid,
         summary.wall_seconds,
-        summary.particle_steps_per_second,
-        1e6 / summary.particle_steps_per_second.max(1e-30),
         dir.display()
     );
     Ok(summary)

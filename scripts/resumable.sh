@@ -1,0 +1,21 @@
+# Sourced by the study scripts: `resumable_run OUT CASE [--set ...]` runs CASE headless into OUT
+# once (the case's checkpoints on), resumes it from its newest checkpoint if an earlier call was
+# interrupted, and does nothing for a run that finished (OUT/.done).
+resumable_run() {
+  local out=$1 case=$2
+  shift 2
+  local last
+  last=$(ls "$out"/checkpoints/*.dfc 2>/dev/null | sort | tail -1 || true)
+  if [ -f "$out/.done" ]; then
+    echo "finished run in $out"
+  elif [ -n "$last" ]; then
+    echo "resuming from $last"
+    ./target/release/deltafish resume "$last" --headless >/dev/null
+    touch "$out/.done"
+  else
+    echo "running $case into $out"
+    rm -rf "$out"
+    ./target/release/deltafish run "$case" --headless --out "$out" "$@" >/dev/null
+    touch "$out/.done"
+  fi
+}
