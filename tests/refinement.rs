@@ -532,7 +532,8 @@ fn run_json_reports_each_level_and_the_fine_count_follows_the_counters() {
         assert_eq!(n("active") + n("band") + n("shadow"), n("fluid"), "level {k}: {r}");
     }
     // The coarse level keeps every particle, so its mass to the bit; the fine level's mass moves
-    // with what the moving edges make and delete (docs/validation/refinement.md: within 5 %).
+    // with what the moving edges make and delete: +3.4 % measured, 5 % allowed, as the inflow
+    // cases reach 4.9 % (docs/validation/refinement.md, "inflow across a level boundary").
     assert_eq!(level(0, "mass_kg_per_m"), level(0, "initial_mass_kg_per_m"));
     let m = |f: &str| level(1, f).as_f64().unwrap();
     assert!(
